@@ -112,3 +112,33 @@ def test_rigid_structure_moves_the_rails_exactly_with_the_ground():
     assert np.max(np.abs(ratio - expect[:, None])) < 4e-3
     # the rails themselves never move relative to the ground: the contact sees only the vehicle's response
     assert np.all(r["bridge_displacement"] == 0.0)
+
+
+def test_rail_rate_under_a_wheel_is_the_time_derivative_of_the_rail_displacement_it_rolls_over():
+    # the contact's rail rate is d/dt of the rail displacement under the *moving* wheel, Phi q' + V Phi_x q: the
+    # convective part is the deformed rail's slope seen at the train speed (as for the irregularity's V dr/dx);
+    # a central difference along a state moving as u + t v checks it, on both rails and both channels
+    from tbcstudy.core.integrate.coupled import coupled_force
+
+    s = _scenario(**{"train.vehicles": ["ice3_motor", "ice3_trailer"], "bridge.spans": 2})
+    sysm = build_system(s, modes=_girder_modes(spans=2))
+    fa = sysm.fargs
+    rng = np.random.default_rng(7)
+    n, nv = sysm.n_dof, sysm.n_v
+    u0, v = np.zeros(n), np.zeros(n)
+    u0[nv:] = rng.normal(scale=1e-3, size=n - nv)
+    v[nv:] = rng.normal(scale=1e-2, size=n - nv)
+    f, J = np.zeros(n), np.zeros((1, 1))
+    t, h = 0.9013, 1e-7                    # every wheel on the spans, none on a table node (slopes jump there)
+    disp = []
+    for tk in (t - h, t + h):
+        coupled_force(tk, u0 + (tk - t) * v, v, f, J, J, False, fa)
+        disp.append(fa[13].copy())
+    coupled_force(t, u0, v, f, J, J, False, fa)
+    rate = fa[14].copy()
+    assert np.all(np.abs(disp[0]) > 0.0)
+    fd = (disp[1] - disp[0]) / (2.0 * h)
+    np.testing.assert_allclose(rate, fd, rtol=1e-6, atol=1e-9 * np.max(np.abs(fd)))
+    # the convective part matters here: the material velocity alone (Phi q') misses it by a clear margin
+    coupled_force(t, u0, np.zeros(n), f, J, J, False, fa)
+    assert np.max(np.abs(fa[14])) > 0.1 * np.max(np.abs(fd))

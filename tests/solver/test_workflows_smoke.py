@@ -31,12 +31,13 @@ def test_bench_solver_smoke_prints_its_metrics(tmp_path):
 
 
 def test_fig13_smoke_reproduces_pinned_indices_without_derailment(tmp_path):
-    # numbers printed by `python workflows/fig13_indices.py --smoke` on 2026-12-14 (sliding-layer track model)
+    # numbers printed by `python workflows/fig13_indices.py --smoke` on 2026-12-14 (sliding-layer track model, rail rate
+    # with the convective slope term)
     v = _run("fig13_indices.py", "--out", str(tmp_path), tmp_path=tmp_path)
     assert float(v["status_ok"]) == 1.0
-    assert float(v["peak_lwrrd_mm"]) == pytest.approx(6.98, rel=0.03)       # below the 10 and 20 mm thresholds
-    assert float(v["peak_carbody_lateral_acc_m_s2"]) == pytest.approx(4.217, rel=0.03)
-    assert float(v["peak_carbody_vertical_acc_m_s2"]) == pytest.approx(2.183, rel=0.03)
+    assert float(v["peak_lwrrd_mm"]) == pytest.approx(7.324, rel=0.03)       # below the 10 and 20 mm thresholds
+    assert float(v["peak_carbody_lateral_acc_m_s2"]) == pytest.approx(4.133, rel=0.03)
+    assert float(v["peak_carbody_vertical_acc_m_s2"]) == pytest.approx(2.184, rel=0.03)
     assert float(v["contact_losses"]) == 0
     assert (tmp_path / "fig13_indices_smoke.png").exists()
 

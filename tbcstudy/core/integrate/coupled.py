@@ -8,10 +8,10 @@ absolute coordinates (rails and wheels both moved by the rigid ground translatio
 Per force evaluation (``coupled_force``, the ``force`` protocol of ``kernels``):
 
 1. wheel positions ``X_k = V t - offset_k`` (wheelset k's distance behind the first axle);
-2. rail (lateral, vertical) displacement and velocity under every wheel from the tabulated mode shapes
-   (``rail_table`` (n_x, 2 rails, 2 channels, n_m) on ``x0 + j dx``, linear in x; zero off the table = rigid
-   ground), and the irregularity (``tbcstudy.core.excitation.irregularity`` table; its slope times V is the
-   rate the wheel sees);
+2. rail (lateral, vertical) displacement under every wheel from the tabulated mode shapes (``rail_table``
+   (n_x, 2 rails, 2 channels, n_m) on ``x0 + j dx``, linear in x; zero off the table = rigid ground) and its
+   rate at the moving wheel, ``Phi q' + V Phi_x q`` (material velocity plus the convective slope term), and the
+   irregularity (``tbcstudy.core.excitation.irregularity`` table; its slope times V is the rate the wheel sees);
 3. all wheels' contact forces and Jacobians (``tbcstudy.core.contact.kernel.evaluate_contact``, or the
    ``tight`` always-in-contact comparison model below);
 4. forces on the wheelset DOFs, the equal and opposite rail forces projected on the modes (the exact transpose
@@ -83,36 +83,43 @@ def _grid(x, x0, dx, n):
 
 
 @njit(cache=_CACHE, fastmath=True)
-def _interp_rows(table, j, w, r, out, i):
-    """out[i] (2, n_m) = mode-shape rows of rail r between grid rows j, j+1 (weight w); zero for j < 0."""
+def _interp_rows(table, j, w, r, dx, out, i):
+    """out[i] (4, n_m) under rail r between grid rows j, j+1 (weight w): channels 0, 1 the (lateral, vertical)
+    mode-shape rows, channels 2, 3 their x-slopes (the exact derivative of the linear interpolation); zero for
+    j < 0 (rigid ground)."""
     nm = out.shape[2]
     if j < 0:
-        for c in range(2):
+        for c in range(4):
             for m in range(nm):
                 out[i, c, m] = 0.0
         return
+    idx = 1.0 / dx
     for c in range(2):
         for m in range(nm):
-            out[i, c, m] = (1.0 - w) * table[j, r, c, m] + w * table[j + 1, r, c, m]
+            a = table[j, r, c, m]
+            b = table[j + 1, r, c, m]
+            out[i, c, m] = (1.0 - w) * a + w * b
+            out[i, c + 2, m] = (b - a) * idx
 
 
 @njit(cache=_CACHE, fastmath=True)
-def _rail_motion(phirow, i, u, v, off, rail_disp, rail_vel):
-    """Rail (lateral, vertical) displacement and velocity under wheel i: the rows dotted with q and q'."""
+def _rail_motion(phirow, i, u, v, off, speed, rail_disp, rail_vel):
+    """Rail (lateral, vertical) displacement under wheel i and its rate as the wheel sees it: the rows dotted
+    with q, and d/dt of that at the moving wheel, Phi q' + V Phi_x q. The convective part V Phi_x q is the
+    deformed rail's slope (its yaw and pitch under the wheel) times the speed, the same as the irregularity's
+    V dr/dx: without it a wheelset would creep against a girder's lateral bow as if the rail ran straight."""
     nm = phirow.shape[2]
     s0 = 0.0
     s1 = 0.0
     w0 = 0.0
     w1 = 0.0
     for m in range(nm):
-        a = phirow[i, 0, m]
-        b = phirow[i, 1, m]
         qm = u[off + m]
         vm = v[off + m]
-        s0 += a * qm
-        s1 += b * qm
-        w0 += a * vm
-        w1 += b * vm
+        s0 += phirow[i, 0, m] * qm
+        s1 += phirow[i, 1, m] * qm
+        w0 += phirow[i, 0, m] * vm + speed * phirow[i, 2, m] * qm
+        w1 += phirow[i, 1, m] * vm + speed * phirow[i, 3, m] * qm
     rail_disp[i, 0] = s0
     rail_disp[i, 1] = s1
     rail_vel[i, 0] = w0
@@ -258,9 +265,9 @@ def coupled_force(t, u, v, f, Ju, Jv, want_jac, fargs):
         xw[i] = x
         if n_m > 0 and new_rows:
             j, w = _grid(x, fp[1], fp[2], nx)
-            _interp_rows(rail_table, j, w, r, phirow, i)
+            _interp_rows(rail_table, j, w, r, fp[2], phirow, i)
         if n_m > 0:
-            _rail_motion(phirow, i, u, v, n_v, rail_disp, rail_vel)
+            _rail_motion(phirow, i, u, v, n_v, speed, rail_disp, rail_vel)
         else:
             for c in range(2):
                 rail_disp[i, c] = 0.0
