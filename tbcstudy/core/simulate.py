@@ -253,7 +253,7 @@ def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
              np.ascontiguousarray(modes.table, dtype=float), np.ascontiguousarray(itab, dtype=float), ag, prm,
              tight, np.zeros((n_ws, 4)), np.zeros((n_ws, 4)), np.zeros((nw, 2)), np.zeros((nw, 2)),
              np.zeros((nw, 2)), np.zeros((nw, 2)), out.wheel_out, out.wheel_gen, out.ws_force, out.rail_force,
-             out.state, out.jac_wheel, out.jac_ws, np.zeros(nw), np.zeros(3), np.zeros((nw, 4, n_m)),
+             out.state, out.jac_wheel, out.jac_ws, np.zeros(nw), np.zeros(3), np.zeros((nw, 3, n_m)),
              np.full(1, np.nan))
     return CoupledSystem(linear, fargs, n_v, n_m, n_ws, train, modes, t, ag, n0, prm, profile.flange_clearance_m)
 

@@ -29,7 +29,10 @@ def time_series(ds, name: str, ax=None, label: str | None = None, scale: float =
 
 
 def shade_states(ds, wheel: int, ax, state: int = 2, color: str = "tab:red", label: str = "detached"):
-    """Shade the intervals during which ``contact_state[:, wheel] == state`` (2 = detached)."""
+    """Shade the intervals during which ``contact_state[:, wheel] == state`` (2 = detached).
+
+    Detachments under shaking often last a few milliseconds, narrower than a pixel, so every interval is also
+    marked by a tick along the top edge of the axes."""
     if "contact_state" not in ds:
         return ax
     t = ds["time"].values
@@ -37,4 +40,7 @@ def shade_states(ds, wheel: int, ax, state: int = 2, color: str = "tab:red", lab
     edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
     for k, (a, b) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
         ax.axvspan(t[a], t[min(b, len(t) - 1)], color=color, alpha=0.2, lw=0, label=label if k == 0 else None)
+    if edges.size:
+        ax.plot(t[edges[::2]], np.full(edges.size // 2, 0.97), "|", color=color, ms=10, mew=1.5,
+                transform=ax.get_xaxis_transform())
     return ax

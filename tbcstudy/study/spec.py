@@ -14,7 +14,8 @@ path, the value and what is allowed (exit code 2 in the CLI). Format::
     mu = 9.0
     b = 1.0
     drives = "earthquake.pga_g"          # via attenuation_pga; any other scalar scenario key is set directly
-    attenuation = { region = "eastern_active", axis = "major", distance_km = 27.0 }
+    attenuation = { region = "eastern_active", axis = "major", distance_km = 27.0 }   # or "none": the variable
+                                         # is then the lateral PGA itself, in g (uniform or lognormal, >= 0)
     [pem]
     points = 9
     rule = "gauss_hermite"               # | "gauss"
@@ -79,7 +80,12 @@ class RandomVariable:
     distribution: str
     parameters: Mapping[str, float]
     drives: str
-    attenuation: Mapping[str, Any] | None = None
+    attenuation: Mapping[str, Any] | None = None   # None: not the PGA; empty: the PGA itself (no attenuation)
+
+    @property
+    def is_direct_pga(self) -> bool:
+        """True when the variable is the lateral PGA in g itself (``attenuation = "none"``)."""
+        return self.drives == PGA_KEY and self.attenuation is not None and not self.attenuation
 
     def frozen(self):
         """A scipy.stats-like frozen distribution (pdf, cdf, ppf, moment, rvs)."""
@@ -99,7 +105,7 @@ class RandomVariable:
     def to_dict(self) -> dict[str, Any]:
         d = {"distribution": self.distribution, **self.parameters, "drives": self.drives}
         if self.attenuation is not None:
-            d["attenuation"] = dict(self.attenuation)
+            d["attenuation"] = dict(self.attenuation) if self.attenuation else "none"
         return d
 
 
@@ -288,7 +294,13 @@ def _variable(name, table, scenario, src) -> RandomVariable:
                                                         "e.g. 'earthquake.pga_g' or 'train.speed_kmh'")
     attenuation = None
     base = scenario.to_dict()
-    if drives == PGA_KEY:
+    if drives == PGA_KEY and table.get("attenuation") == "none":
+        attenuation = MappingProxyType({})
+        low = params.get("lower", 0.0) if dist == "uniform" else (0.0 if dist == "lognormal" else -1.0)
+        if low < 0.0:
+            raise StudyError(src, f"{path}.distribution", dist, "a PGA taken directly (attenuation = 'none') must "
+                             "be non-negative: uniform with lower >= 0, or lognormal")
+    elif drives == PGA_KEY:
         att = dict(ATTENUATION_DEFAULT)
         att.update(_table(table.get("attenuation", {}), src, f"{path}.attenuation"))
         _unknown(att, tuple(ATTENUATION_DEFAULT), src, f"{path}.attenuation")
@@ -296,9 +308,6 @@ def _variable(name, table, scenario, src) -> RandomVariable:
         _choice(att["axis"], ("major", "minor"), src, f"{path}.attenuation.axis")
         att["distance_km"] = _number(att["distance_km"], src, f"{path}.attenuation.distance_km", lo=0.0)
         attenuation = MappingProxyType(att)
-        if max(_lookup(base, f"{PGA_KEY}.{c}") for c in PGA_COMPONENTS) <= 0.0:
-            raise StudyError(src, f"{path}.drives", drives,
-                             "the base scenario's earthquake.pga_g is all zero: no ratios to keep")
     else:
         if "attenuation" in table:
             raise StudyError(src, f"{path}.attenuation", table["attenuation"],
@@ -310,6 +319,9 @@ def _variable(name, table, scenario, src) -> RandomVariable:
         if isinstance(current, bool) or not isinstance(current, int | float):
             raise StudyError(src, f"{path}.drives", drives,
                              f"a random variable drives a scalar number; the scenario has {current!r}")
+    if drives == PGA_KEY and max(_lookup(base, f"{PGA_KEY}.{c}") for c in PGA_COMPONENTS) <= 0.0:
+        raise StudyError(src, f"{path}.drives", drives,
+                         "the base scenario's earthquake.pga_g is all zero: no ratios to keep")
     return RandomVariable(name, dist, MappingProxyType(params), drives, attenuation)
 
 

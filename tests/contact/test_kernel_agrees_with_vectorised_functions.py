@@ -52,7 +52,7 @@ def test_kernel_matches_vectorised_chain(evaluate, profile):
     dz = rz - r0 - z
     beta = phi + side * geo.contact_angle
     xi = creepages(speed, side, h, geo.contact_angle, beta, dy, dz, qd[ws, 0], qd[ws, 1], qd[ws, 2], qd[ws, 3],
-                   psi, rail_vel[:, 0] + irr_rate[:, 0], rail_vel[:, 1] + irr_rate[:, 1], r0,
+                   psi, rail_vel[:, 0], rail_vel[:, 1] + irr_rate[:, 1], r0,   # kernel: Rail rates
                    profile.min_creep_speed_m_per_s)
     a, b = contact_ellipse(n_force, r0, profile.wheel_transverse_radius_m, profile.rail_transverse_radius_m)
     ratio = np.where(b > 0, a / np.where(b > 0, b, 1.0), 1.0)

@@ -114,10 +114,11 @@ def test_rigid_structure_moves_the_rails_exactly_with_the_ground():
     assert np.all(r["bridge_displacement"] == 0.0)
 
 
-def test_rail_rate_under_a_wheel_is_the_time_derivative_of_the_rail_displacement_it_rolls_over():
-    # the contact's rail rate is d/dt of the rail displacement under the *moving* wheel, Phi q' + V Phi_x q: the
-    # convective part is the deformed rail's slope seen at the train speed (as for the irregularity's V dr/dx);
-    # a central difference along a state moving as u + t v checks it, on both rails and both channels
+def test_rail_rates_are_material_laterally_and_along_the_wheel_path_vertically():
+    # kernel docstring "Rail rates": the lateral creepage needs the rail's material velocity Phi_y q'; the
+    # vertical one the rate of the rail top along the moving wheel, Phi_z q' + V Phi_z,x q -- the time
+    # derivative of the vertical rail displacement under the wheel, checked by a central difference along a
+    # state moving as u + t v; both rails, every wheel
     from tbcstudy.core.integrate.coupled import coupled_force
 
     s = _scenario(**{"train.vehicles": ["ice3_motor", "ice3_trailer"], "bridge.spans": 2})
@@ -135,10 +136,10 @@ def test_rail_rate_under_a_wheel_is_the_time_derivative_of_the_rail_displacement
         coupled_force(tk, u0 + (tk - t) * v, v, f, J, J, False, fa)
         disp.append(fa[13].copy())
     coupled_force(t, u0, v, f, J, J, False, fa)
-    rate = fa[14].copy()
+    rate, rows = fa[14].copy(), fa[26]
     assert np.all(np.abs(disp[0]) > 0.0)
     fd = (disp[1] - disp[0]) / (2.0 * h)
-    np.testing.assert_allclose(rate, fd, rtol=1e-6, atol=1e-9 * np.max(np.abs(fd)))
-    # the convective part matters here: the material velocity alone (Phi q') misses it by a clear margin
-    coupled_force(t, u0, np.zeros(n), f, J, J, False, fa)
-    assert np.max(np.abs(fa[14])) > 0.1 * np.max(np.abs(fd))
+    np.testing.assert_allclose(rate[:, 1], fd[:, 1], rtol=1e-6, atol=1e-9 * np.max(np.abs(fd[:, 1])))
+    np.testing.assert_allclose(rate[:, 0], rows[:, 0, :] @ v[nv:], rtol=1e-12)
+    # the convective part is not small here: the material velocity alone misses the vertical rate clearly
+    assert np.max(np.abs(rows[:, 1, :] @ v[nv:] - fd[:, 1])) > 0.1 * np.max(np.abs(fd[:, 1]))

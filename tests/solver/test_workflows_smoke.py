@@ -31,15 +31,26 @@ def test_bench_solver_smoke_prints_its_metrics(tmp_path):
 
 
 def test_fig13_smoke_reproduces_pinned_indices_without_derailment(tmp_path):
-    # numbers printed by `python workflows/fig13_indices.py --smoke` on 2026-12-14 (sliding-layer track model, rail rate
-    # with the convective slope term)
+    # numbers printed by `python workflows/fig13_indices.py --smoke` on 2026-12-14 (sliding-layer track model;
+    # rail rates as in the contact kernel's docstring: material laterally, along the wheel's path vertically)
     v = _run("fig13_indices.py", "--out", str(tmp_path), tmp_path=tmp_path)
     assert float(v["status_ok"]) == 1.0
-    assert float(v["peak_lwrrd_mm"]) == pytest.approx(7.324, rel=0.03)       # below the 10 and 20 mm thresholds
-    assert float(v["peak_carbody_lateral_acc_m_s2"]) == pytest.approx(4.133, rel=0.03)
-    assert float(v["peak_carbody_vertical_acc_m_s2"]) == pytest.approx(2.184, rel=0.03)
+    assert float(v["peak_lwrrd_mm"]) == pytest.approx(7.049, rel=0.03)       # below the 10 and 20 mm thresholds
+    assert float(v["peak_carbody_lateral_acc_m_s2"]) == pytest.approx(4.100, rel=0.03)
+    assert float(v["peak_carbody_vertical_acc_m_s2"]) == pytest.approx(2.183, rel=0.03)
     assert float(v["contact_losses"]) == 0
     assert (tmp_path / "fig13_indices_smoke.png").exists()
+
+
+def test_fig13_at_a_higher_pga_shows_detachment_and_recontact_on_the_plotted_wheelset(tmp_path):
+    # --pga scales the three components (ratios kept); at 0.6 g this wave sample throws a wheel off and back on
+    v = _run("fig13_indices.py", "--out", str(tmp_path), "--pga", "0.6", tmp_path=tmp_path)
+    assert float(v["status_ok"]) == 1.0
+    assert float(v["pga_lateral_g"]) == pytest.approx(0.6)
+    assert float(v["min_normal_force_kN"]) == 0.0
+    assert float(v["contact_losses"]) >= 1
+    assert 2.0 < float(v["first_detachment_s"]) < 2.6          # near the envelope's peak (2.23 s)
+    assert (tmp_path / "fig13_indices_pga0.60_smoke.png").exists()
 
 
 def test_fig12_smoke_bridge_response_is_the_same_for_both_contact_models(tmp_path):

@@ -38,6 +38,9 @@ def _bad(mutate):
     (lambda s: s["scenario"]["train"].update(speed_kmh=-3.0), "scenario.train.speed_kmh", ">="),
     (lambda s: s["outputs"]["thresholds"].update(lwrrd="high"), "outputs.thresholds.lwrrd", "list"),
     (lambda s: (s.pop("pem"), s.pop("monte_carlo")), "pem", "[pem] and/or a [monte_carlo]"),
+    (lambda s: s["variables"].update(magnitude={"distribution": "normal", "mean": 0.4, "std": 0.1,
+                                                "drives": "earthquake.pga_g", "attenuation": "none"}),
+     "variables.magnitude.distribution", "non-negative"),
 ])
 def test_bad_study_is_rejected_naming_key_value_and_allowed(mutate, key, allowed):
     with pytest.raises(StudyError) as err:
@@ -100,3 +103,26 @@ def test_pga_override_with_zero_lateral_uses_largest_component():
     o = pga_overrides(s, 0.4)
     assert o["earthquake.pga_g.longitudinal"] == pytest.approx(0.4)
     assert o["earthquake.pga_g.vertical"] == pytest.approx(0.2)
+
+
+def _direct_pga_study(**mc):
+    s = make_study()
+    s["variables"] = {"pga": {"distribution": "uniform", "lower": 0.2, "upper": 0.8, "drives": "earthquake.pga_g",
+                              "attenuation": "none"}}
+    s.pop("pem", None)
+    s["monte_carlo"] = {"samples": 16, "sampling": "lhs", "seed": 3, **mc}
+    return s
+
+
+def test_direct_pga_variable_sets_the_lateral_pga_and_keeps_the_component_ratios():
+    study = load_study(_direct_pga_study())
+    d = build_design(study, "mc")
+    table = d.override_table()
+    lat, ver = table["earthquake.pga_g.lateral"], table["earthquake.pga_g.vertical"]
+    np.testing.assert_allclose(lat, d.values["pga"], rtol=1e-15)  # no attenuation law in between
+    assert lat.min() >= 0.2 and lat.max() <= 0.8
+    np.testing.assert_allclose(ver / lat, 0.17 / 0.41, rtol=1e-12)
+    # the study round-trips through its stored form (the store's study record) to the same runs
+    again = load_study(study.to_dict())
+    assert again.variables[0].is_direct_pga
+    assert build_design(again, "mc").keys == d.keys

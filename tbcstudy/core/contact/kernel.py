@@ -13,9 +13,10 @@ inputs
     q, qd        (n_ws, 4)  wheelset (y, z, phi, psi) in m, m, rad, rad and their rates (m/s, rad/s);
                             x forward, y left, z up, phi about +x (lifts the left wheel), psi about +z.
     rail_disp    (n_w, 2)   rail (lateral, vertical) displacement under the wheel, m
-    rail_vel     (n_w, 2)   rail (lateral, vertical) velocity under the wheel, m/s
+    rail_vel     (n_w, 2)   rail rates under the wheel, m/s: lateral, the velocity of the rail's material;
+                            vertical, the rate of the rail top along the wheel's path (see "Rail rates")
     irr          (n_w, 2)   irregularity (lateral, vertical) under the wheel, m (adds to the rail position)
-    irr_rate     (n_w, 2)   its time rate V dr/dx, m/s
+    irr_rate     (n_w, 2)   its rate along the wheel's path V dr/dx, m/s; only the vertical one enters here
     speed        float      forward speed V, m/s
     prm          (N_PRM,)   from pack_parameters
 outputs (overwritten)
@@ -42,6 +43,15 @@ Rail derivatives: every wheel quantity depends on the rail only through dy = s b
 dz = z_rail - r0 - z (and the rail rates through y' - y_rail', z' - z_rail'), so d wheel_gen / d y_rail =
 -jac_wheel[:, :, 0], d / d z_rail = -jac_wheel[:, :, 1], d / d y_rail' = -jac_wheel[:, :, 4],
 d / d z_rail' = -jac_wheel[:, :, 5]; the rail force's derivatives are minus those of wheel_gen[:, :3].
+
+Rail rates: the creepages are sliding velocities of material points (creep.py). Laterally the rail's material
+moves only with the structure, so a wheelset that rolls along a yawed rail (an alignment irregularity or a bowed
+girder), yawed with it, has no lateral creep: the rail's slope enters through the wheelset's own yaw, and
+neither the lateral V dr/dx nor the structure's lateral slope term belongs in the creepage. Vertically the
+knife-edge contact point stays under the axle, while on a pitched rail the true point lies ahead of it by the
+pitch angle, where the rolling wheel's material moves vertically at -V times that angle; using the rate of the
+rail top along the path (V dr/dx plus the structure's material velocity and V times its slope) for the rail's
+vertical velocity stands in for that shift, so a wheel that follows a vertical profile does not slide on it.
 
 The normal part of the generalised force is -P grad(dZ) (P the Hertz force): exactly the gradient of the
 Hertz potential, so its stiffness block is symmetric and detachment/recontact conserves energy. The creep part
@@ -202,7 +212,7 @@ def evaluate_contact(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm,
             s = 1.0 - 2.0 * side
             dy = s * b0 + rail_disp[i, 0] + irr[i, 0] - y
             dz = rail_disp[i, 1] + irr[i, 1] - r0 - z
-            ydr = rail_vel[i, 0] + irr_rate[i, 0]
+            ydr = rail_vel[i, 0]                  # material velocity (module docstring)
             zdr = rail_vel[i, 1] + irr_rate[i, 1]
             eta = c * cp * dy + sn * dz
             zeta = -sn * dy + c * dz

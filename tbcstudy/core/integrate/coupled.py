@@ -10,7 +10,7 @@ Per force evaluation (``coupled_force``, the ``force`` protocol of ``kernels``):
 1. wheel positions ``X_k = V t - offset_k`` (wheelset k's distance behind the first axle);
 2. rail (lateral, vertical) displacement under every wheel from the tabulated mode shapes (``rail_table``
    (n_x, 2 rails, 2 channels, n_m) on ``x0 + j dx``, linear in x; zero off the table = rigid ground) and its
-   rate at the moving wheel, ``Phi q' + V Phi_x q`` (material velocity plus the convective slope term), and the
+   rates (lateral: material ``Phi q'``; vertical: along the moving wheel, ``Phi q' + V Phi_x q``), and the
    irregularity (``tbcstudy.core.excitation.irregularity`` table; its slope times V is the rate the wheel sees);
 3. all wheels' contact forces and Jacobians (``tbcstudy.core.contact.kernel.evaluate_contact``, or the
    ``tight`` always-in-contact comparison model below);
@@ -84,30 +84,30 @@ def _grid(x, x0, dx, n):
 
 @njit(cache=_CACHE, fastmath=True)
 def _interp_rows(table, j, w, r, dx, out, i):
-    """out[i] (4, n_m) under rail r between grid rows j, j+1 (weight w): channels 0, 1 the (lateral, vertical)
-    mode-shape rows, channels 2, 3 their x-slopes (the exact derivative of the linear interpolation); zero for
-    j < 0 (rigid ground)."""
+    """out[i] (3, n_m) under rail r between grid rows j, j+1 (weight w): channels 0, 1 the (lateral, vertical)
+    mode-shape rows, channel 2 the vertical row's x-slope (the exact derivative of the linear interpolation);
+    zero for j < 0 (rigid ground)."""
     nm = out.shape[2]
     if j < 0:
-        for c in range(4):
+        for c in range(3):
             for m in range(nm):
                 out[i, c, m] = 0.0
         return
     idx = 1.0 / dx
-    for c in range(2):
-        for m in range(nm):
-            a = table[j, r, c, m]
-            b = table[j + 1, r, c, m]
-            out[i, c, m] = (1.0 - w) * a + w * b
-            out[i, c + 2, m] = (b - a) * idx
+    for m in range(nm):
+        out[i, 0, m] = (1.0 - w) * table[j, r, 0, m] + w * table[j + 1, r, 0, m]
+        a = table[j, r, 1, m]
+        b = table[j + 1, r, 1, m]
+        out[i, 1, m] = (1.0 - w) * a + w * b
+        out[i, 2, m] = (b - a) * idx
 
 
 @njit(cache=_CACHE, fastmath=True)
 def _rail_motion(phirow, i, u, v, off, speed, rail_disp, rail_vel):
-    """Rail (lateral, vertical) displacement under wheel i and its rate as the wheel sees it: the rows dotted
-    with q, and d/dt of that at the moving wheel, Phi q' + V Phi_x q. The convective part V Phi_x q is the
-    deformed rail's slope (its yaw and pitch under the wheel) times the speed, the same as the irregularity's
-    V dr/dx: without it a wheelset would creep against a girder's lateral bow as if the rail ran straight."""
+    """Rail (lateral, vertical) displacement under wheel i (the rows dotted with q) and the rates the contact
+    needs (kernel docstring, "Rail rates"): laterally the material velocity Phi_y q'; vertically the rate along
+    the moving wheel's path, Phi_z q' + V Phi_z,x q, whose convective part is the deflected rail's pitch times
+    the speed, as the irregularity's V dr/dx."""
     nm = phirow.shape[2]
     s0 = 0.0
     s1 = 0.0
@@ -118,8 +118,8 @@ def _rail_motion(phirow, i, u, v, off, speed, rail_disp, rail_vel):
         vm = v[off + m]
         s0 += phirow[i, 0, m] * qm
         s1 += phirow[i, 1, m] * qm
-        w0 += phirow[i, 0, m] * vm + speed * phirow[i, 2, m] * qm
-        w1 += phirow[i, 1, m] * vm + speed * phirow[i, 3, m] * qm
+        w0 += phirow[i, 0, m] * vm
+        w1 += phirow[i, 1, m] * vm + speed * phirow[i, 2, m] * qm
     rail_disp[i, 0] = s0
     rail_disp[i, 1] = s1
     rail_vel[i, 0] = w0
@@ -166,7 +166,7 @@ def _tight_contact(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, tight,
         yd, psd = qd[k, 0], qd[k, 3]
         yr = rail_disp[i, 0] + irr[i, 0]
         zr = rail_disp[i, 1] + irr[i, 1]
-        ydr = rail_vel[i, 0] + irr_rate[i, 0]
+        ydr = rail_vel[i, 0]              # the rail's material velocity (kernel docstring: Rail rates)
         u = s * (y - yr)
         d_rw = u - cwr
         dz = lam * u - z + zr - s * b0 * ph

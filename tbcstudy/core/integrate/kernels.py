@@ -48,6 +48,12 @@ COUNTER_NAMES = (
 )
 STATUS_CODES = {0: "ok", 1: "nan", 2: "diverged", 3: "force_failure"}
 _I_STEPS, _I_ITER, _I_MAXIT, _I_RES, _I_NOCONV, _I_NFEV, _I_NJAC, _I_FAIL = range(8)
+# The step functions and the loop take the caller's force and record functions as first-class arguments. Numba's
+# disk cache keys such a compilation by the dispatcher's address, which differs between processes: every process
+# added an entry to the index (it grew without bound), and re-pickling the index with entries whose dispatcher had
+# vanished raised "ReferenceError: underlying object has vanished" on the first run after a code change
+# (numba issue 9348). So these three compile per process; the leaf kernels they call stay cached.
+_CACHE_FIRST_CLASS = False
 
 
 @njit(cache=True)
@@ -152,7 +158,7 @@ def _all_finite(x):
     return True
 
 
-@njit(cache=True)
+@njit(cache=_CACHE_FIRST_CLASS)
 def _newmark_step(t1, dt, beta, gamma, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, a, a_prev, extrapolate, force, fargs,
                   tol, f_scale, max_iter, jac_mode, S_inv, piv, bs, have_inv, counters, f, Ju, Jv, cv, ku,
                   u1, v1, a1, R):
@@ -241,7 +247,7 @@ def _newmark_step(t1, dt, beta, gamma, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, 
     return 0, it, have_inv
 
 
-@njit(cache=True)
+@njit(cache=_CACHE_FIRST_CLASS)
 def _zhai_step(t1, dt, psi, phi, m, Cp, Ci, Cx, Kp, Ki, Kx, u, v, a, a_prev, force, fargs, counters,
                f, Ju, Jv, cv, ku):
     """One step of Zhai's explicit scheme; (u, v, a, a_prev) are advanced in place."""
@@ -262,7 +268,7 @@ def _zhai_step(t1, dt, psi, phi, m, Cp, Ci, Cx, Kp, Ki, Kx, u, v, a, a_prev, for
     return 0
 
 
-@njit(cache=True)
+@njit(cache=_CACHE_FIRST_CLASS)
 def run_chunk(scheme_id, coefs, t0, dt, k0, k1, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, a, a_prev,
               force, fargs, record, rargs, tol, f_scale, max_iter, jac_mode, S_inv, piv_store, bs, have_inv,
               counters, u_max, u_weight):
