@@ -3,7 +3,8 @@
 The study file ships in the package (``tbcstudy/studies/demo.toml``, its scenario equal to
 ``workflows/configs/sec44.toml``). It runs on a local 2-worker dask cluster into ``<out>/demo.zarr`` — resumable:
 a second ``tbcstudy demo`` finds the runs done and only redraws the report — then writes the report into
-``<out>/demo_report``.
+``<out>/demo_report``. A ``demo.zarr`` made by another tbcstudy version (whose run keys differ) is kept as
+``demo.zarr.old1`` (``.old2``, ...) and the demo runs into a fresh store.
 """
 
 from __future__ import annotations
@@ -20,12 +21,21 @@ def demo_study_path() -> str:
     return str(resources.files("tbcstudy.studies") / DEMO_STUDY)
 
 
+def _free_name(path: str) -> str:
+    """``path`` with the first free suffix ``.old1``, ``.old2``, ... (nothing is ever overwritten)."""
+    k = 1
+    while os.path.exists(f"{path}.old{k}"):
+        k += 1
+    return f"{path}.old{k}"
+
+
 def run_demo(out_dir: str = "results", workers: int = 2) -> int:
     from tbcstudy.study.cli import ProgressBar
     from tbcstudy.study.report import make_report
     from tbcstudy.study.runner import run_study
     from tbcstudy.study.spec import load_study
     from tbcstudy.study.status import failures, format_status, study_status
+    from tbcstudy.study.store import StoreMismatchError
 
     study = load_study(demo_study_path())
     os.makedirs(out_dir, exist_ok=True)
@@ -34,7 +44,14 @@ def run_demo(out_dir: str = "results", workers: int = 2) -> int:
     print(f"tbcstudy demo: {study.name} ({study.description or 'seed Sec. 4.4 PEM study'})", file=sys.stderr)
     print(f"store: {store}", file=sys.stderr)
     t0 = time.perf_counter()
-    run_study(study, store, workers=workers, progress=ProgressBar())
+    try:
+        run_study(study, store, workers=workers, progress=ProgressBar())
+    except StoreMismatchError as exc:
+        # a demo store from another tbcstudy version (or an older embedded study): keep it, start a fresh one
+        kept = _free_name(store)
+        os.rename(store, kept)
+        print(f"{exc}\nkept that store as {kept}; running the demo into a fresh {store}", file=sys.stderr)
+        run_study(study, store, workers=workers, progress=ProgressBar())
     status, failed = study_status(store), failures(store)
     print(format_status(status, failed))
     files = make_report(store, report_dir)
