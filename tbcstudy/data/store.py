@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import warnings
 
 
 def _netcdf_safe(ds):
@@ -22,7 +23,9 @@ def write_dataset(ds, path: str, *, overwrite: bool = False) -> None:
             raise FileExistsError(f"{path} exists; pass overwrite=True to replace it")
         shutil.rmtree(path) if os.path.isdir(path) else os.remove(path)
     if path.endswith(".zarr"):
-        ds.to_zarr(path, mode="w-", zarr_format=3, consolidated=True)
+        with warnings.catch_warnings():  # "consolidated metadata is not part of the v3 spec": known, wanted
+            warnings.simplefilter("ignore", UserWarning)
+            ds.to_zarr(path, mode="w-", zarr_format=3, consolidated=True)
     elif path.endswith(".nc"):
         _netcdf_safe(ds).to_netcdf(path)
     else:
