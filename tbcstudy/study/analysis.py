@@ -36,8 +36,9 @@ def _ok_runs(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
 
 
 def response_names(ds: xr.Dataset) -> list[str]:
-    """Time-dependent responses with moments: flags (``flag_values``, e.g. contact_state) are categories."""
-    return [k for k, v in ds.data_vars.items() if v.dims[:2] == ("run", "time") and "flag_values" not in v.attrs]
+    """Time-dependent responses with moments, sorted by name (a store's listing order is the filesystem's, so
+    reports would change from run to run); flags (``flag_values``, e.g. contact_state) are categories."""
+    return sorted(k for k, v in ds.data_vars.items() if v.dims[:2] == ("run", "time") and "flag_values" not in v.attrs)
 
 
 BLOCK_ELEMENTS = 2**24  # values read at once (128 MB of float64): the run groups of a real study do not fit

@@ -207,3 +207,16 @@ def test_analyses_read_block_by_block_equal_the_whole_read(tmp_path, client, mon
         ref = tree[group].to_dataset()
         for name in ref.data_vars:
             assert np.array_equal(ref[name].values, blocked[group][name].values, equal_nan=True), name
+
+
+def test_report_rows_follow_variable_names_not_the_store_listing_order():
+    # a zarr group lists its arrays in the filesystem's order; the report's rows must not depend on it
+    from tbcstudy.study.analysis import response_names
+
+    t = np.zeros((2, 3))
+    flags = {"flag_values": [0, 1]}
+    a = xr.Dataset({"lwrrd": (("run", "time"), t), "contact_state": (("run", "time"), t, flags),
+                    "carbody_acceleration": (("run", "time"), t), "offload_factor": (("run", "time"), t),
+                    "status": (("run",), np.zeros(2))})
+    b = a[["offload_factor", "status", "carbody_acceleration", "contact_state", "lwrrd"]]
+    assert response_names(a) == response_names(b) == ["carbody_acceleration", "lwrrd", "offload_factor"]
