@@ -58,3 +58,10 @@ def test_fig12_smoke_bridge_response_is_the_same_for_both_contact_models(tmp_pat
     assert float(v["detailed_status_ok"]) == 1.0 and float(v["tight_status_ok"]) == 1.0
     # seed Sec. 4.2: "the bridge response histories of the two contact models are identical"
     assert float(v["bridge_displacement_rel_diff"]) < 0.05
+
+
+def test_solver_acceptance_smoke_prints_static_share_within_half_a_percent(tmp_path):
+    v = _run("solver_acceptance.py", tmp_path=tmp_path)
+    for scheme in ("newmark", "zhai"):
+        assert float(v[f"static_share_max_rel_deviation_{scheme}"]) < 5e-3
+        assert float(v[f"static_share_lwrrd_max_m_{scheme}"]) == 0.0
