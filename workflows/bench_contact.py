@@ -25,6 +25,7 @@ def main(argv=None) -> int:
 
     t0 = time.perf_counter()
     from tbcstudy.core.contact.geometry import ContactProfile, profile_height
+    from tbcstudy.core.contact.interface import ContactOutputs, WheelKinematics
     from tbcstudy.core.contact.kernel import allocate_outputs, evaluate_contact, pack_parameters
     t_import = time.perf_counter() - t0
 
@@ -51,7 +52,7 @@ def main(argv=None) -> int:
     speed = 250.0 / 3.6
 
     t0 = time.perf_counter()
-    evaluate_contact(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, *out)
+    evaluate_contact(WheelKinematics(q, qd, rail_disp, rail_vel, irr, irr_rate), speed, prm, out)
     t_first = time.perf_counter() - t0 + t_import          # import + first call (numba's on-disk cache, if warm)
 
     # a true compile, bypassing the cache: re-jit the same Python function with the kernel's options
@@ -59,14 +60,15 @@ def main(argv=None) -> int:
     options = {k: v for k, v in evaluate_contact.targetoptions.items() if k != "nopython"}
     fresh = nb.njit(cache=False, **options)(evaluate_contact.py_func)
     t0 = time.perf_counter()
-    fresh(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, *allocate_outputs(n_ws))
+    fresh(WheelKinematics(q, qd, rail_disp, rail_vel, irr, irr_rate), speed, prm, allocate_outputs(n_ws))
     t_compile = time.perf_counter() - t0
 
     times = np.empty(calls)
     wo, wg, wf, rf, st, jw, js = out
     for i in range(calls):
         t0 = time.perf_counter()
-        evaluate_contact(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, wo, wg, wf, rf, st, jw, js)
+        evaluate_contact(WheelKinematics(q, qd, rail_disp, rail_vel, irr, irr_rate), speed, prm,
+                         ContactOutputs(wo, wg, wf, rf, st, jw, js))
         times[i] = time.perf_counter() - t0
     states = np.bincount(out.state, minlength=5)
     print(f"contact_eval_32_wheels_us: {np.median(times) * 1e6:.2f} us")

@@ -28,15 +28,14 @@ import scipy.sparse as sp
 
 from tbcstudy.core import indices as idx
 from tbcstudy.core import vehicle as veh
-from tbcstudy.core.contact.kernel import P_B0, P_G, allocate_outputs, pack_parameters
+from tbcstudy.core.contact.interface import ModelContext, allocate_kinematics, allocate_outputs
+from tbcstudy.core.contact.kernel import P_B0, P_CREST, P_G, P_THR, pack_parameters
+from tbcstudy.core.contact.registry import model_named
 from tbcstudy.core.integrate.coupled import (
-    CONTACT_DETAILED,
-    CONTACT_TIGHT,
     E_DRW,
     E_MECH,
     E_TIME,
     E_WHEEL,
-    FARGS,
     LC_ITER,
     LC_MAXIT,
     LC_MODE,
@@ -45,9 +44,18 @@ from tbcstudy.core.integrate.coupled import (
     LOCAL_MAX_ITERATIONS,
     LOCAL_STATIC,
     MECHANISMS,
-    T_K,
-    T_KF,
-    T_N0,
+    CoupledArgs,
+    Derailment,
+    ForceWork,
+    GroundMotion,
+    IrregularityTable,
+    LocalTrackArrays,
+    LocalTrackWork,
+    RailTable,
+    RecordArgs,
+    Recorded,
+    StopArrays,
+    TrainArrays,
     coupled_chunk,
     coupled_force,
     coupled_record,
@@ -64,8 +72,6 @@ OUTPUT_INTERVAL_S = 5.0e-4       # outputs are stored every max(1, round(this / 
 U_MAX_M = 5.0                    # a displacement (or modal coordinate times its largest shape value) beyond
 #                                  this ends the run as "diverged"
 RAIL_TABLE_DX_M = 0.1            # tabulation step of the mode shapes along the rails
-TIGHT_FLANGE_STIFFNESS_N_PER_M = 1.0e8   # assumed: lateral flange spring of the tight model (order of a rail's
-#                                          lateral support stiffness; the seed gives no value)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -193,12 +199,12 @@ def rail_modes(scenario, *, cutoff_hz: float | None = None, dx_m: float = RAIL_T
 class CoupledSystem:
     """Everything the compiled loop needs for one scenario (arrays; see ``tbcstudy.core.integrate.coupled``).
 
-    linear : LinearSystem (n = n_v + n_m); fargs : the force function's tuple; n_v, n_m, n_ws : sizes;
+    linear : LinearSystem (n = n_v + n_m); fargs : the force function's CoupledArgs; n_v, n_m, n_ws : sizes;
     train : the vehicle model; modes : RailModes; static_wheel_load_N : (n_w,) N per wheel (left, right, ...).
     """
 
     linear: LinearSystem
-    fargs: tuple
+    fargs: CoupledArgs
     n_v: int
     n_m: int
     n_ws: int
@@ -273,28 +279,26 @@ def intensity_measures(scenario, t_s: np.ndarray, ground_acceleration: np.ndarra
     return {"pga_in_window_g": window / veh.G_M_PER_S2, "pga_record_g": record / veh.G_M_PER_S2}
 
 
-def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple:
-    """The force function's local-track arrays (``tbcstudy.core.integrate.coupled``, "Local track"): shapes
-    (n_xi, n_l), directions (n_l,), (x0, bay, x_lo, x_hi), Newmark coefficients (10, n_l) at dt, committed and
-    trial local states (n_w, 3, n_l), shapes under each wheel (n_w, 2, n_l), the linearised rail-head response
-    (n_w, 2, 4), the rail-force iterate (n_w, 2), the modal rail motion (n_w, 2, 2) and the control integers."""
+def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple[LocalTrackArrays, LocalTrackWork]:
+    """The force function's local-track groups (``tbcstudy.core.integrate.coupled``, "Local track"): shapes,
+    directions, bay, extent and Newmark coefficients at dt; the per-wheel states and work arrays."""
     from tbcstudy.core.structure.modal import newmark_coefficients
 
     lt = modes.local
     if lt is None:
-        shape, dirs, fp_l = np.zeros((2, 0)), np.zeros(0, dtype=np.int64), np.array([0.0, 1.0, -np.inf, np.inf])
-        coef = np.zeros((11, 0))
+        arrays = LocalTrackArrays(np.zeros((2, 0)), np.zeros(0, dtype=np.int64), 0.0, 1.0, -np.inf, np.inf,
+                                  np.zeros((11, 0)))
     else:
-        shape = np.ascontiguousarray(lt.shape, dtype=float)
-        dirs = np.ascontiguousarray(lt.direction, dtype=np.int64)
-        fp_l = np.array([lt.x0_m, lt.bay_m, modes.track_x_m[0], modes.track_x_m[1]])
         coef = np.ascontiguousarray(np.vstack([newmark_coefficients(lt.omega, lt.zeta, dt), lt.omega ** 2]))
-    n_l = dirs.size
+        arrays = LocalTrackArrays(np.ascontiguousarray(lt.shape, dtype=float),
+                                  np.ascontiguousarray(lt.direction, dtype=np.int64), float(lt.x0_m),
+                                  float(lt.bay_m), float(modes.track_x_m[0]), float(modes.track_x_m[1]), coef)
+    n_l = arrays.direction.size
     ctl = np.zeros(4, dtype=np.int64)
     ctl[LC_MAXIT] = LOCAL_MAX_ITERATIONS
-    return (shape, dirs, fp_l, coef, np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 3, n_l)),
-            np.zeros((n_wheels, 2, n_l)), np.zeros((n_wheels, 2, 4)), np.zeros((n_wheels, 2)),
-            np.zeros((n_wheels, 2, 2)), ctl)
+    work = LocalTrackWork(np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 2, n_l)),
+                          np.zeros((n_wheels, 2, 4)), np.zeros((n_wheels, 2)), np.zeros((n_wheels, 2, 2)), ctl)
+    return arrays, work
 
 
 def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
@@ -345,24 +349,25 @@ def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
     left, right = veh.static_wheel_loads_held(train)
     n0 = np.empty(2 * n_ws)
     n0[0::2], n0[1::2] = left, right
-    tight = np.zeros((2 * n_ws, 3))
-    tight[:, T_N0] = n0
-    tight[:, T_K] = 1.5 * n0 ** (1.0 / 3.0) / profile.hertz_G_m_per_N2_3
-    tight[:, T_KF] = TIGHT_FLANGE_STIFFNESS_N_PER_M
+    model = model_named(s.contact.model)
+    contact = model.parameters(profile, ModelContext(n0, float(s.indices.lwrrd_threshold_m)))
 
-    ip = np.array([n_v, n_m, n_ws, CONTACT_TIGHT if s.contact.model == "tight" else CONTACT_DETAILED, t.size],
-                  dtype=np.int64)
-    fp = np.array([s.train.speed_m_per_s, modes.x0_m, modes.dx_m, ix0, idx_, 0.0, dt])
-    out = allocate_outputs(n_ws)
     nw = 2 * n_ws
-    fargs = (ip, fp, np.ascontiguousarray(train.wheelset_dofs, dtype=np.int64),
-             np.ascontiguousarray(train.wheelset_offset_x, dtype=float), f_const, np.ascontiguousarray(infl),
-             np.ascontiguousarray(modes.table, dtype=float), np.ascontiguousarray(itab, dtype=float), ag, prm,
-             tight, np.zeros((n_ws, 5)), np.zeros((n_ws, 5)), np.zeros((nw, 2)), np.zeros((nw, 2)),
-             np.zeros((nw, 2)), np.zeros((nw, 2)), out.wheel_out, out.wheel_gen, out.ws_force, out.rail_force,
-             out.state, out.jac_wheel, out.jac_ws, np.zeros(nw), np.zeros(3), np.zeros((nw, 3, n_m)),
-             np.full(1, np.nan), *_local_arrays(modes, nw, dt), stops.dofs, stops.coef, stops.prm,
-             np.zeros((stops.n_stops, 3)), np.zeros(5), np.zeros(nw))
+    local, local_work = _local_arrays(modes, nw, dt)
+    fargs = CoupledArgs(
+        train=TrainArrays(int(n_v), np.ascontiguousarray(train.wheelset_dofs, dtype=np.int64),
+                          np.ascontiguousarray(train.wheelset_offset_x, dtype=float), f_const,
+                          np.ascontiguousarray(infl), float(s.train.speed_m_per_s)),
+        rails=RailTable(int(n_m), np.ascontiguousarray(modes.table, dtype=float), float(modes.x0_m),
+                        float(modes.dx_m)),
+        irregularity=IrregularityTable(np.ascontiguousarray(itab, dtype=float), float(ix0), float(idx_)),
+        ground=GroundMotion(ag, 0.0, float(dt)),
+        contact=contact, kin=allocate_kinematics(n_ws), out=allocate_outputs(n_ws),
+        work=ForceWork(np.zeros(nw), np.zeros(3), np.zeros((nw, 3, n_m)), np.full(1, np.nan)),
+        local=local, local_work=local_work,
+        stops=StopArrays(stops.dofs, stops.coef, stops.prm, np.zeros((stops.n_stops, 3))),
+        derailment=Derailment(np.zeros(5), np.zeros(nw), float(prm[P_THR]), float(prm[P_CREST]),
+                              bool(model.CAN_DERAIL)))
     return CoupledSystem(linear, fargs, n_v, n_m, n_ws, train, modes, t, ag, n0, prm, profile.flange_clearance_m,
                          stops, record_pga)
 
@@ -374,7 +379,7 @@ def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
 def _rail_rows(system: CoupledSystem, t: float) -> np.ndarray:
     """Mode-shape rows (n_w, 2, n_m) under every wheel at time t (the force function's interpolation)."""
     modes = system.modes
-    x = system.fargs[1][0] * t - system.train.wheelset_offset_x
+    x = system.fargs.train.speed_m_per_s * t - system.train.wheelset_offset_x
     rows = np.zeros((2 * system.n_ws, 2, modes.n_modes))
     n_x = modes.table.shape[0]
     for i in range(2 * system.n_ws):
@@ -401,18 +406,15 @@ def static_state(system: CoupledSystem, *, tol: float = 1e-10, max_iter: int = 6
     Returns (u0, info).
     """
     fa = system.fargs
-    fp_static = fa[1].copy()
-    if not rolling:
-        fp_static[0] = 0.0                   # at rest: no creep
-    fargs = (fa[0], fp_static, *fa[2:])
-    jac_wheel = fa[22]
+    fargs = fa if rolling else fa._replace(train=fa.train._replace(speed_m_per_s=0.0))   # at rest: no creep
+    jac_wheel = fa.out.jac_wheel
     n, nv, nm = system.n_dof, system.n_v, system.n_m
     K = system.linear.K.toarray()
     u = np.zeros(n)
     f = np.zeros(n)
     Ju = np.zeros((nv, nv))
     Jv = np.zeros((nv, nv))
-    scale = float(np.max(np.abs(fa[4])))
+    scale = float(np.max(np.abs(fa.train.f_const)))
     # start from the suspension's static deflection with every wheelset pressed into the rails by its static
     # Hertz compression (the Hertz stiffness is 0 at zero compression, so Newton cannot start from u = 0)
     ws = system.train.wheelset_dofs
@@ -423,17 +425,17 @@ def static_state(system: CoupledSystem, *, tol: float = 1e-10, max_iter: int = 6
     delta0 = system.contact_parameters[P_G] * n0 ** (2.0 / 3.0)
     # the wheelsets follow the rails' irregularity: height, cross level and alignment under their two wheels
     coupled_force(0.0, u, np.zeros(n), f, Ju, Jv, False, fargs)
-    irr = fa[15]                                      # (n_w, 2): lateral, vertical under each wheel
+    irr = fa.kin.irr                                  # (n_w, 2): lateral, vertical under each wheel
     b0 = system.contact_parameters[P_B0]
     # and the local track's static deflection under the static load (its vertical flexibility, ~9e-9 m/N: ten
     # times the Hertz compression), so that Newton starts near the solution
-    g_local = fa[FARGS.index("loc_lin")][:, 1, 2]
+    g_local = fa.local_work.lin[:, 1, 2]
     delta0 = delta0 + n0 * 0.5 * (g_local[0::2] + g_local[1::2])
     u[ws[:, 1]] = 0.5 * (irr[0::2, 0] + irr[1::2, 0])
     u[ws[:, 2]] = 0.5 * (irr[0::2, 1] + irr[1::2, 1]) - delta0
     u[ws[:, 3]] = (irr[0::2, 1] - irr[1::2, 1]) / (2.0 * b0)
     Kvv = K[:nv, :nv]
-    rhs = fa[4][:nv] - Kvv[:, held] @ u[:nv][held]
+    rhs = fa.train.f_const[:nv] - Kvv[:, held] @ u[:nv][held]
     u[:nv][free] = np.linalg.solve(Kvv[np.ix_(free, free)], rhs[free])
     rows = _rail_rows(system, 0.0)                     # (n_w, 2, n_m)
     # gravity acts in the vertical plane: solve for the vertical, roll and pitch DOFs and every mode; the
@@ -550,8 +552,8 @@ def initial_velocity(system: CoupledSystem, u0: np.ndarray) -> np.ndarray:
     f = np.zeros(n)
     dummy = np.zeros((1, 1))
     coupled_force(0.0, u0, v0, f, dummy, dummy, False, system.fargs)
-    rate = system.fargs[16]                          # (n_w, 2): lateral, vertical rate of rail + irregularity
-    rail_v = system.fargs[14]
+    rate = system.fargs.kin.irr_rate                 # (n_w, 2): lateral, vertical rate of rail + irregularity
+    rail_v = system.fargs.kin.rail_vel
     tot = rate + rail_v
     ws = system.train.wheelset_dofs
     b0 = system.contact_parameters[P_B0]
@@ -591,7 +593,7 @@ def _failed(s, system: CoupledSystem, status: str, counters: dict, wall: float) 
 
 def _derailment_event(system: CoupledSystem) -> dict:
     """The derailment the compiled loop recorded (coupled.EVENT): wheel, time, mechanism, its D_rw."""
-    ev = system.fargs[FARGS.index("event")]
+    ev = system.fargs.derailment.event
     wheel = int(ev[E_WHEEL])
     return {"wheel": wheel, "time_s": float(ev[E_TIME]), "mechanism": MECHANISMS[int(ev[E_MECH])],
             "d_rw_m": float(ev[E_DRW]), "vehicle": int(system.train.wheelset_vehicle[wheel // 2]),
@@ -648,22 +650,25 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
     nw = 2 * system.n_ws
     n_car = len(system.train.vehicles)
     n_span = system.modes.mid_rows.shape[0]
-    rec = dict(
+    n_stops = system.fargs.stops.dofs.shape[0]
+    rec = Recorded(
         t=np.zeros(n_rec), N=np.zeros((n_rec, nw)), Q=np.zeros((n_rec, nw)), P=np.zeros((n_rec, nw)),
-        lw=np.zeros((n_rec, nw)), drw=np.zeros((n_rec, nw)), state=np.zeros((n_rec, nw), dtype=np.int8),
-        yw=np.zeros((n_rec, nw)), cb_acc=np.zeros((n_rec, n_car, 2)), cb_disp=np.zeros((n_rec, n_car, 2)),
-        br_disp=np.zeros((n_rec, n_span, 2)), br_acc=np.zeros((n_rec, n_span, 2)), ag=np.zeros((n_rec, 3)),
-        stop=np.zeros((n_rec, system.fargs[FARGS.index("stop_dofs")].shape[0])))
-    rargs = (np.array([stride], dtype=np.int64), np.ascontiguousarray(system.train.car_offsets, dtype=np.int64),
-             np.ascontiguousarray(system.modes.mid_rows, dtype=float), *rec.values())
-    loc_ctl = system.fargs[FARGS.index("loc_ctl")]
+        lwrrd=np.zeros((n_rec, nw)), d_rw=np.zeros((n_rec, nw)), state=np.zeros((n_rec, nw), dtype=np.int8),
+        y_wheelset=np.zeros((n_rec, nw)), carbody_acc=np.zeros((n_rec, n_car, 2)),
+        carbody_disp=np.zeros((n_rec, n_car, 2)), bridge_disp=np.zeros((n_rec, n_span, 2)),
+        bridge_acc=np.zeros((n_rec, n_span, 2)), ground_acc=np.zeros((n_rec, 3)),
+        stop_disp=np.zeros((n_rec, n_stops)))
+    rargs = RecordArgs(int(stride), np.ascontiguousarray(system.train.car_offsets, dtype=np.int64),
+                       np.ascontiguousarray(system.modes.mid_rows, dtype=float), rec)
+    lw = system.fargs.local_work
+    loc_ctl = lw.ctl
     loc_ctl[LC_MODE] = LOCAL_STATIC            # the local track modes are quasi-static until the first step
     loc_ctl[LC_ITER] = 0
     loc_ctl[LC_NOCONV] = 0
-    system.fargs[FARGS.index("loc_force")][:] = 0.0      # the rail-force iterate
+    lw.force[:] = 0.0                          # the rail-force iterate
     # a system may be reused: clear the derailment latch of an earlier run (coupled.EVENT)
-    system.fargs[FARGS.index("event")][:] = 0.0
-    system.fargs[FARGS.index("in_contact")][:] = 0.0
+    system.fargs.derailment.event[:] = 0.0
+    system.fargs.derailment.in_contact[:] = 0.0
     try:
         u0, sinfo = static_state(system)
     except np.linalg.LinAlgError as exc:
@@ -684,7 +689,7 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
     a0 = (f0 - system.linear.C @ v0 - system.linear.K @ u0) / system.linear.m
     coupled_record(0, 0.0, u0, v0, a0, system.fargs, rargs)      # also commits the static local track state
     loc_ctl[LC_MODE] = LOCAL_DYNAMIC
-    system.fargs[FARGS.index("row_t")][0] = np.nan                    # predictors from the committed state
+    system.fargs.work.row_t[0] = np.nan                               # predictors from the committed state
     res = integrate(scheme, system.linear, coupled_force, system.fargs, u0, v0, dt=dt, n_steps=n_steps,
                     record=coupled_record, rargs=rargs, tol=s.solver.tolerance, max_iter=s.solver.max_iterations,
                     force_scale=float(np.max(system.static_wheel_load_N)), jac_mode=jac_mode, a0=a0,
@@ -696,24 +701,24 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
     if status not in ("ok", "derailed") and raise_on_failure:
         raise FloatingPointError(f"simulation failed: {status} at step {res.counters['failed_step']:.0f}")
     n_done = int(res.counters["steps"]) // stride + 1
-    t = rec["t"][:n_done]
-    N, Q, P = rec["N"][:n_done], rec["Q"][:n_done], rec["P"][:n_done]
+    t = rec.t[:n_done]
+    N, Q, P = rec.N[:n_done], rec.Q[:n_done], rec.P[:n_done]
     variables = {
-        "lwrrd": rec["lw"][:n_done],
+        "lwrrd": rec.lwrrd[:n_done],
         "derailment_factor": idx.derailment_factor(Q, P, N),
         "offload_factor": idx.offload_factor(P),
         "wheel_normal_force": N,
         "wheel_lateral_force": Q,
         "wheel_vertical_force": P,
-        "contact_state": rec["state"][:n_done],
-        "carbody_acceleration": rec["cb_acc"][:n_done],
-        "carbody_displacement": rec["cb_disp"][:n_done],
-        "wheelset_lateral_displacement": rec["yw"][:n_done],
-        "bridge_displacement": rec["br_disp"][:n_done],
-        "bridge_acceleration": rec["br_acc"][:n_done],
-        "ground_acceleration": rec["ag"][:n_done],
+        "contact_state": rec.state[:n_done],
+        "carbody_acceleration": rec.carbody_acc[:n_done],
+        "carbody_displacement": rec.carbody_disp[:n_done],
+        "wheelset_lateral_displacement": rec.y_wheelset[:n_done],
+        "bridge_displacement": rec.bridge_disp[:n_done],
+        "bridge_acceleration": rec.bridge_acc[:n_done],
+        "ground_acceleration": rec.ground_acc[:n_done],
         # one bump stop per bogie, in car order (tbcstudy.core.vehicle.bump_stops)
-        "secondary_lateral_displacement": rec["stop"][:n_done].reshape(n_done, n_car, 2),
+        "secondary_lateral_displacement": rec.stop_disp[:n_done].reshape(n_done, n_car, 2),
         "derailed": np.zeros(n_done),
     }
     thr = s.indices.lwrrd_threshold_m

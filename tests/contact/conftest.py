@@ -1,10 +1,18 @@
 """Shared fixtures of the contact tests: the library LMA profile, its kernel parameters and a one-call helper."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from tbcstudy.core.contact.geometry import ContactProfile
-from tbcstudy.core.contact.kernel import allocate_outputs, evaluate_contact, pack_parameters
+from tbcstudy.core.contact.interface import WheelKinematics, allocate_outputs
+from tbcstudy.core.contact.kernel import evaluate_contact, pack_parameters
+
+# the test-only modules beside the tests (reference_tight: the pure tight-contact reference; linear_hertz_model:
+# the plug-in check's third contact model) are imported by name
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 @pytest.fixture(scope="session")
@@ -31,7 +39,7 @@ class Evaluator:
         args = [z.copy() if a is None else np.asarray(a, float).reshape(2 * n, 2).copy()
                 for a in (rail_disp, rail_vel, irr, irr_rate)]
         out = allocate_outputs(n)
-        evaluate_contact(q, qd, *args, float(speed), self.prm if prm is None else prm, *out)
+        evaluate_contact(WheelKinematics(q, qd, *args), float(speed), self.prm if prm is None else prm, out)
         return out
 
 

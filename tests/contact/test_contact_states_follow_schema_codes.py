@@ -25,13 +25,14 @@ def test_classify_rules():
 
 
 def test_kernel_threshold_comes_from_the_parameter_vector(profile):
+    from tbcstudy.core.contact.interface import WheelKinematics
     from tbcstudy.core.contact.kernel import allocate_outputs, evaluate_contact, pack_parameters
     z2 = np.zeros((2, 2))
     q = np.array([[0.0325, 0.013, 0.0, 0.0]])           # left wheel on the tip arc, D_rw = 23.5 mm
     states = []
     for thr in (0.030, 0.020):
         out = allocate_outputs(1)
-        evaluate_contact(q, np.zeros((1, 4)), z2, z2, z2, z2, 0.0, pack_parameters(profile, lwrrd_threshold_m=thr),
-                         *out)
+        evaluate_contact(WheelKinematics(q, np.zeros((1, 4)), z2, z2, z2, z2), 0.0,
+                         pack_parameters(profile, lwrrd_threshold_m=thr), out)
         states.append(int(out.state[0]))
     assert states == [3, 4]

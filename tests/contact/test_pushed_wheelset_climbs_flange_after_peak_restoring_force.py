@@ -13,6 +13,7 @@ lies before the crest (30.9 mm), while the contact angle is still about 45 deg.
 import numpy as np
 import pytest
 
+from tbcstudy.core.contact.interface import WheelKinematics
 from tbcstudy.core.contact.kernel import W_ANGLE, W_DRW, W_LWRRD, W_N, allocate_outputs, evaluate_contact
 
 W = 140e3
@@ -27,13 +28,13 @@ def push(profile, prm, speed, d_max=0.0295, step=2e-5):
     qd = np.zeros((1, 4))
 
     def residual(x, d_target):
-        evaluate_contact(np.array([[x[0], x[1], x[2], 0.0]]), qd, z2, z2, z2, z2, speed, prm, *out)
+        evaluate_contact(WheelKinematics(np.array([[x[0], x[1], x[2], 0.0]]), qd, z2, z2, z2, z2), speed, prm, out)
         f = out.ws_force[0]
         return [(f[2] - W) / W, (f[3] - r0 * f[1]) / W, (out.wheel_out[0, W_DRW] - d_target) * 1e3]
 
     def jacobian(x, d_target):
         # the kernel's own Jacobian for the forces; D_rw = u - C_wr of the left wheel (geometry.py) analytically
-        evaluate_contact(np.array([[x[0], x[1], x[2], 0.0]]), qd, z2, z2, z2, z2, speed, prm, *out)
+        evaluate_contact(WheelKinematics(np.array([[x[0], x[1], x[2], 0.0]]), qd, z2, z2, z2, z2), speed, prm, out)
         jac = out.jac_ws[0]
         c, sn = np.cos(x[2]), np.sin(x[2])
         dy, dz = profile.half_contact_distance_b0_m - x[0], -r0 - x[1]
@@ -47,7 +48,7 @@ def push(profile, prm, speed, d_max=0.0295, step=2e-5):
         x, info, ier, msg = fsolve(residual, x, args=(d,), fprime=jacobian, xtol=1e-13, full_output=True)
         if np.abs(residual(x, d)).max() > 1e-9:          # ier may flag slow progress at a kink
             raise AssertionError(f"no quasi-static equilibrium at D_rw = {d}: {msg}")
-        evaluate_contact(np.array([[x[0], x[1], x[2], 0.0]]), qd, z2, z2, z2, z2, speed, prm, *out)
+        evaluate_contact(WheelKinematics(np.array([[x[0], x[1], x[2], 0.0]]), qd, z2, z2, z2, z2), speed, prm, out)
         rows.append((-out.ws_force[0, 1], out.wheel_out[0, W_DRW], out.wheel_out[0, W_LWRRD],
                      out.wheel_out[0, W_ANGLE], out.state[0], out.state[1], out.wheel_out[1, W_N], x[0]))
     return np.array(rows)
@@ -89,8 +90,8 @@ def test_frictionless_flange_peak_matches_nadal_angle(profile, prm):
     z2 = np.zeros((2, 2))
     c, l1, lf = profile.flange_clearance_m, profile.flange_root_extent_m, profile.flange_flank_extent_m
     q = np.array([[c + l1 + 0.5 * lf, 0.0, 0.0, 0.0]])       # on the flank
-    evaluate_contact(q, np.zeros((1, 4)), z2, z2, z2, z2, 0.0, prm, *out)
+    evaluate_contact(WheelKinematics(q, np.zeros((1, 4)), z2, z2, z2, z2), 0.0, prm, out)
     # lift the wheelset until the left wheel is just compressed
     q[0, 1] = out.wheel_out[0, 6] - 1e-5
-    evaluate_contact(q, np.zeros((1, 4)), z2, z2, z2, z2, 0.0, prm, *out)
+    evaluate_contact(WheelKinematics(q, np.zeros((1, 4)), z2, z2, z2, z2), 0.0, prm, out)
     assert out.wheel_out[0, W_Q] / out.wheel_out[0, W_P] == pytest.approx(np.tan(profile.flange_angle_rad), rel=1e-6)

@@ -10,6 +10,7 @@ import dataclasses
 
 import numpy as np
 
+from tbcstudy.core.contact.interface import WheelKinematics
 from tbcstudy.core.contact.kernel import allocate_outputs, evaluate_contact, pack_parameters
 from tbcstudy.core.contact.normal import hertz_potential
 
@@ -25,7 +26,7 @@ def drop(profile, dt, t_end=0.03, mass=1800.0, height=2e-4):
 
     def force(z, v):
         qd[0, 1] = v
-        evaluate_contact(np.array([[0.0, z, 0.0, 0.0]]), qd, z2, z2, z2, z2, 0.0, prm, *out)
+        evaluate_contact(WheelKinematics(np.array([[0.0, z, 0.0, 0.0]]), qd, z2, z2, z2, z2), 0.0, prm, out)
         return out.ws_force[0, 2] - mass * g, out.wheel_out[:, 6].copy(), out.state.copy()
 
     def energy(z, v, dzs):
@@ -78,7 +79,7 @@ def test_step_down_irregularity_separates_then_recontacts_without_energy_gain(pr
 
     def force(z, v):
         qd[0, 1] = v
-        evaluate_contact(np.array([[0.0, z, 0.0, 0.0]]), qd, z2, z2, irr, z2, 0.0, prm, *out)
+        evaluate_contact(WheelKinematics(np.array([[0.0, z, 0.0, 0.0]]), qd, z2, z2, irr, z2), 0.0, prm, out)
         return out.ws_force[0, 2] - mass * g
 
     def energy(z, v):

@@ -3,9 +3,9 @@ post-step forces of eq. 48-50 are in equilibrium with the vehicle's inertia (exa
 
 import numpy as np
 import pytest
+from reference_tight import tight_constraint, tight_reaction_forces, tight_wheel_forces
 
 from tbcstudy.core.contact.geometry import wheel_rail_geometry
-from tbcstudy.core.contact.tight import tight_constraint, tight_reaction_forces, tight_wheel_forces
 
 
 def test_constraint_puts_both_wheels_exactly_on_their_rails(profile):

@@ -134,9 +134,9 @@ def test_rail_rates_are_material_laterally_and_along_the_wheel_path_vertically()
     disp = []
     for tk in (t - h, t + h):
         coupled_force(tk, u0 + (tk - t) * v, v, f, J, J, False, fa)
-        disp.append(fa[13].copy())
+        disp.append(fa.kin.rail_disp.copy())
     coupled_force(t, u0, v, f, J, J, False, fa)
-    rate, rows = fa[14].copy(), fa[26]
+    rate, rows = fa.kin.rail_vel.copy(), fa.work.phirow
     assert np.all(np.abs(disp[0]) > 0.0)
     fd = (disp[1] - disp[0]) / (2.0 * h)
     np.testing.assert_allclose(rate[:, 1], fd[:, 1], rtol=1e-6, atol=1e-9 * np.max(np.abs(fd[:, 1])))

@@ -1,9 +1,10 @@
 """Wheel-rail contact (seed Sec. 2.4 and 4.2): geometry, Hertz normal force with detachment, Kalker creep with
 Shen-Hedrick-Elkins saturation, contact states and the tight-contact comparison model.
 
-Pure vectorised functions over all wheels live in geometry/normal/creep/states/tight; ``kernel.evaluate_contact``
-is the compiled all-wheels evaluation (forces, states, LWRRD and analytic Jacobians) for the solver; its
-docstring gives the exact signature and array layouts.
+Pure vectorised functions over all wheels live in geometry/normal/creep/states. The solver's contact models are
+plug-ins (``interface``: what a model receives and returns; ``registry``: the models by name): ``kernel`` is the
+detailed model (``evaluate_contact``: forces, states, LWRRD and analytic Jacobians of all wheels; its docstring
+gives the array layouts) and ``tight`` the always-in-contact comparison model.
 """
 
 from tbcstudy.core.contact.creep import (
@@ -17,9 +18,14 @@ from tbcstudy.core.contact.creep import (
     she_saturation,
 )
 from tbcstudy.core.contact.geometry import ContactProfile, lwrrd, profile_height, wheel_rail_geometry, zone_blend
-from tbcstudy.core.contact.kernel import (
+from tbcstudy.core.contact.interface import (
     N_JAC_COLS,
     N_WHEEL_COLS,
+    ContactOutputs,
+    WheelKinematics,
+    allocate_outputs,
+)
+from tbcstudy.core.contact.kernel import (
     W_ANGLE,
     W_DN,
     W_DRW,
@@ -32,8 +38,6 @@ from tbcstudy.core.contact.kernel import (
     W_P,
     W_PV,
     W_Q,
-    ContactOutputs,
-    allocate_outputs,
     contact_forces,
     evaluate_contact,
     pack_parameters,
@@ -48,17 +52,18 @@ from tbcstudy.core.contact.normal import (
     hertz_stiffness,
     normal_approach,
 )
+from tbcstudy.core.contact.registry import MODELS, model_named, model_names
 from tbcstudy.core.contact.states import CODES, classify
-from tbcstudy.core.contact.tight import tight_constraint, tight_reaction_forces, tight_wheel_forces
 
 __all__ = [
     "CODES", "ContactOutputs", "ContactProfile", "N_JAC_COLS", "N_WHEEL_COLS", "W_ANGLE", "W_DN", "W_DRW", "W_DZ",
     "W_FX", "W_FY",
-    "W_LWRRD", "W_MZ", "W_N", "W_P", "W_PV", "W_Q", "allocate_outputs", "classify", "contact_ellipse",
+    "W_LWRRD", "W_MZ", "W_N", "W_P", "W_PV", "W_Q", "WheelKinematics", "allocate_outputs", "classify",
+    "contact_ellipse",
     "contact_forces", "creep_coefficients", "creepages", "evaluate_contact", "hertz_G", "hertz_compression",
     "hertz_constant", "normal_approach", "zone_blend",
     "hertz_force", "hertz_mn", "hertz_potential", "hertz_stiffness", "kalker_coefficients",
     "linear_creep_forces", "lwrrd", "pack_parameters", "profile_height", "scenario_contact_parameters",
     "she_ratio", "she_saturation",
-    "tight_constraint", "tight_reaction_forces", "tight_wheel_forces", "wheel_rail_geometry",
+    "MODELS", "model_named", "model_names", "wheel_rail_geometry",
 ]

@@ -1,10 +1,11 @@
 """The compiled all-wheels contact evaluation the coupled solver calls every Newton iteration.
 
-Call ``evaluate_contact`` (numba, ``nopython``) with preallocated outputs (``allocate_outputs``) and the
-parameter vector of ``pack_parameters(profile, lwrrd_threshold_m=...)``::
+The detailed contact model of the plug-in interface (``tbcstudy.core.contact.interface``; ``contact.model =
+"detailed"``). Call ``evaluate_contact`` (numba, ``nopython``) with the inputs (``WheelKinematics``), preallocated
+outputs (``allocate_outputs``) and the parameter vector of ``pack_parameters(profile, lwrrd_threshold_m=...)``::
 
-    evaluate_contact(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm,
-                     wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws)
+    evaluate_contact(WheelKinematics(q, qd, rail_disp, rail_vel, irr, irr_rate), speed, prm,
+                     ContactOutputs(wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws))
 
 Array layouts (all float64 C-contiguous unless noted; n_ws wheelsets, n_w = 2 n_ws wheels; wheel 2k is the
 LEFT wheel (y = +b0) and wheel 2k+1 the RIGHT wheel (y = -b0) of wheelset k):
@@ -82,6 +83,14 @@ import numpy as np
 
 from tbcstudy.core.contact.creep import ellipse_factors, kalker_coefficients
 from tbcstudy.core.contact.geometry import HERTZ_ZONES, ContactProfile
+from tbcstudy.core.contact.interface import (
+    N_JAC_COLS,
+    ContactOutputs,
+    ModelContext,
+    WheelKinematics,
+    allocate_outputs,
+    implements,
+)
 from tbcstudy.core.contact.states import state_code
 
 # parameter vector layout (entries 0-19 as in 0.2.0; the flange geometry and the per-zone blocks are appended)
@@ -94,9 +103,7 @@ N_PRM = P_ZONE + N_ZONE_PRM * len(HERTZ_ZONES)
 
 # wheel_out columns
 W_N, W_FX, W_FY, W_MZ, W_Q, W_P, W_DZ, W_DRW, W_LWRRD, W_ANGLE, W_PV, W_DN = range(12)
-N_WHEEL_COLS = 12
 # Jacobian columns: d/d(y, z, phi, psi, y', z', phi', psi', x, x')
-N_JAC_COLS = 10
 J_XD = 9
 # Below this normal load (N) creep is left out: creep forces scale as N^(2/3), so the jump is below 1e-8 N, while
 # 1/N of a subnormal load overflows and would turn the creep gradients into NaN.
@@ -150,22 +157,18 @@ def pack_parameters(profile: ContactProfile, *, lwrrd_threshold_m: float = 0.020
     return prm
 
 
-class ContactOutputs(NamedTuple):
-    wheel_out: np.ndarray
-    wheel_gen: np.ndarray
-    ws_force: np.ndarray
-    rail_force: np.ndarray
-    state: np.ndarray
-    jac_wheel: np.ndarray
-    jac_ws: np.ndarray
+class Params(NamedTuple):
+    """The detailed model's parameters: ``pack_parameters``' vector (P_* entries, then the Hertz zones)."""
+
+    prm: np.ndarray
 
 
-def allocate_outputs(n_wheelsets: int) -> ContactOutputs:
-    """Preallocated output arrays for ``n_wheelsets`` wheelsets (reuse them every call)."""
-    nw = 2 * n_wheelsets
-    return ContactOutputs(np.zeros((nw, N_WHEEL_COLS)), np.zeros((nw, 5)), np.zeros((n_wheelsets, 5)),
-                          np.zeros((nw, 3)), np.zeros(nw, dtype=np.int8), np.zeros((nw, 5, N_JAC_COLS)),
-                          np.zeros((n_wheelsets, 5, N_JAC_COLS)))
+CAN_DERAIL = True
+
+
+def parameters(profile: ContactProfile, context: ModelContext) -> Params:
+    """The plug-in's parameter object (interface docstring)."""
+    return Params(pack_parameters(profile, lwrrd_threshold_m=context.lwrrd_threshold_m))
 
 
 @nb.njit(cache=True, inline="always")
@@ -229,9 +232,10 @@ def _zone_value(prm, j, zl, zr, t, dt):
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "reassoc", "nsz"})
-def evaluate_contact(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm,
-                     wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws):
+def evaluate_contact(kin, speed, prm, out):
     """Contact forces, states and Jacobians of every wheel (layouts in the module docstring)."""
+    q, qd, rail_disp, rail_vel, irr, irr_rate = kin
+    wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws = out
     n_ws = q.shape[0]
     has_x = qd.shape[1] > 4
     r0 = prm[P_R0]
@@ -523,8 +527,15 @@ def contact_forces(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, profile_or_
     qd = np.atleast_2d(np.ascontiguousarray(qd, dtype=float))
     out = allocate_outputs(q.shape[0])
     f = lambda a: np.ascontiguousarray(a, dtype=float).reshape(-1, 2)  # noqa: E731
-    evaluate_contact(q, qd, f(rail_disp), f(rail_vel), f(irr), f(irr_rate), float(speed), prm, *out)
+    evaluate_contact(WheelKinematics(q, qd, f(rail_disp), f(rail_vel), f(irr), f(irr_rate)), float(speed), prm, out)
     return out
+
+
+@implements(Params)
+@nb.njit(cache=True)
+def evaluate(params, kin, speed, out):
+    """The plug-in entry (interface docstring)."""
+    evaluate_contact(kin, speed, params.prm, out)
 
 
 def scenario_contact_parameters(scenario) -> tuple[ContactProfile, np.ndarray]:

@@ -1,129 +1,164 @@
-"""The wheel-rail tight-contact comparison model (seed Sec. 4.2, eq. 48-50; Zhai's / Xia's assumption).
+"""The tight wheel-rail contact, the always-in-contact comparison model of seed Sec. 4.2 (``contact.model =
+"tight"``), as a plug-in of ``tbcstudy.core.contact.interface``.
 
-Selected by ``contact.model = "tight"``. The wheel never leaves the knife-edge rail: each wheelset's lateral,
-vertical and roll motion is prescribed by the two rails under it plus the irregularity (a kinematic
-constraint, so the wheel-rail forces do not enter the load vector), and the wheel-rail forces are recovered
-after each step from the equilibrium of the vehicle.
-
-Conventions as in geometry.py: wheel 2k left (y = +b0), 2k+1 right (y = -b0); z up; roll about +x lifts the
-left side; pitch about +y (a positive pitch lowers the front); the vertical wheel force is positive when the
-wheel presses the rail down (the compression sign of the detailed model).
+Knife-edge rail, conical tread, first-order kinematics: the normal force is the Hertz law linearised at the
+static load and *bilateral* (it may become negative: the wheel never leaves the rail); the flange is a linear
+lateral spring beyond the flange clearance (the seed's simplified flange contact, Fig. 12b); creep is Kalker's
+linear law at the static load, not saturated. Its geometry, tread Hertz constant and creep coefficients are the
+detailed model's tread values (``kernel.pack_parameters``).
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
+from numba import njit
 
-from tbcstudy.core.contact.geometry import wheel_rail_geometry
+from tbcstudy.core.contact.geometry import ContactProfile
+from tbcstudy.core.contact.interface import N_JAC_COLS, N_WHEEL_COLS, ModelContext, implements
+from tbcstudy.core.contact.kernel import (
+    J_XD,
+    P_A11,
+    P_A22,
+    P_B0,
+    P_CREST,
+    P_CWR,
+    P_G,
+    P_LAM,
+    P_LCLIMB,
+    P_R0,
+    P_THR,
+    W_DRW,
+    W_DZ,
+    W_LWRRD,
+    W_N,
+    W_P,
+    W_PV,
+    W_Q,
+    pack_parameters,
+)
+from tbcstudy.core.contact.states import state_code
+
+__all__ = ["Params", "parameters", "evaluate", "CAN_DERAIL", "FLANGE_STIFFNESS_N_PER_M"]
+
+FLANGE_STIFFNESS_N_PER_M = 1.0e8    # assumed: lateral flange spring (order of a rail's lateral support stiffness;
+#                                     the seed gives no value)
+CAN_DERAIL = False                  # bilateral: the wheel never leaves the rail
 
 
-def _tight_residual(q, pos, profile):
-    """(dZ_L, dZ_R, u_L - u_R) of every wheelset for q (n_ws, 3) = (y, z, phi) on rail points pos (n_ws, 2, 2)."""
-    out = []
-    for k, s in ((0, 1.0), (1, -1.0)):
-        out.append(wheel_rail_geometry(q[:, 0], q[:, 1], q[:, 2], 0.0, pos[:, k, 0], pos[:, k, 1], s, profile))
-    return np.stack([out[0].dz, out[1].dz, out[0].u - out[1].u], axis=1)
+class Params(NamedTuple):
+    """The detailed model's parameter vector (for the tread geometry and creep), each wheel's static load and the
+    Hertz stiffness linearised there, and the flange spring."""
+
+    prm: np.ndarray
+    static_load_N: np.ndarray
+    normal_stiffness_N_per_m: np.ndarray
+    flange_stiffness_N_per_m: float
 
 
-def tight_constraint(rail_disp, irr, profile, rail_vel=None, irr_rate=None, *, iterations=8):
-    """Wheelset (y, z, phi) that keeps both wheels on their rails (and the rates if velocities are given).
+def parameters(profile: ContactProfile, context: ModelContext) -> Params:
+    """The plug-in's parameter object (interface docstring): Hertz N = (dz / G)^(3/2) linearised at N0."""
+    n0 = np.ascontiguousarray(context.static_wheel_load_N, dtype=float)
+    return Params(pack_parameters(profile, lwrrd_threshold_m=context.lwrrd_threshold_m), n0,
+                  1.5 * n0 ** (1.0 / 3.0) / profile.hertz_G_m_per_N2_3, FLANGE_STIFFNESS_N_PER_M)
 
-    rail_disp, irr : (n_w, 2) rail displacement and irregularity (lateral, vertical) under each wheel, m.
-    profile : ContactProfile (the knife-edge geometry of geometry.py).
-    Returns q (n_ws, 3) = (y, z, phi) in m, m, rad [and qd (n_ws, 3) when rail_vel and irr_rate are given]:
-    both wheels touch their rail point with zero compression (dZ = 0, tight contact) and the wheelset is
-    centred between the rails (u_L = u_R; a gauge change is shared equally). Newton's method on the
-    vectorised geometry, starting from the small-angle solution (means of the rails, cross-level roll); the
-    rates solve the linearised constraint J_q qd = -J_rail (rail_vel + irr_rate).
+
+@implements(Params)
+@njit(cache=True)
+def evaluate(params, kin, speed, out):
+    """The always-in-contact comparison model of seed Sec. 4.2 (a "tight" wheel-rail contact).
+
+    Knife-edge rail, conical tread, first-order kinematics: the normal force is the Hertz law linearised at the
+    static load and *bilateral* (it may become negative: the wheel never leaves the rail); the flange is a
+    linear lateral spring beyond the flange clearance (the seed's simplified flange contact, Fig. 12b); creep
+    is Kalker's linear law at the static load, not saturated. Same outputs as ``evaluate_contact``.
     """
-    pos = (np.asarray(rail_disp, float) + np.asarray(irr, float)).reshape(-1, 2, 2)
-    b0 = profile.half_contact_distance_b0_m
-    q = np.stack([0.5 * (pos[:, 0, 0] + pos[:, 1, 0]), 0.5 * (pos[:, 0, 1] + pos[:, 1, 1]),
-                  (pos[:, 0, 1] - pos[:, 1, 1]) / (2.0 * b0)], axis=1)
-    h = 1e-9
-
-    def jac_q(q):
-        r = _tight_residual(q, pos, profile)
-        cols = [(_tight_residual(q + h * e, pos, profile) - r) / h for e in np.eye(3)]
-        return r, np.stack(cols, axis=2)
-
-    for _ in range(iterations):
-        r, jq = jac_q(q)
-        q = q - np.linalg.solve(jq, r[..., None])[..., 0]
-    if rail_vel is None or irr_rate is None:
-        return q
-    rate = (np.asarray(rail_vel, float) + np.asarray(irr_rate, float)).reshape(-1, 2, 2)
-    r, jq = jac_q(q)
-    # directional derivative of the residual along the rail motion
-    dr = (_tight_residual(q, pos + h * rate, profile) - r) / h
-    qd = -np.linalg.solve(jq, dr[..., None])[..., 0]
-    return q, qd
-
-
-def tight_wheel_forces(car_acc, bogie_acc, wheelset_acc, *, car_mass_kg, car_pitch_inertia_kg_m2,
-                       car_roll_inertia_kg_m2, bogie_mass_kg, bogie_pitch_inertia_kg_m2, bogie_roll_inertia_kg_m2,
-                       wheelset_mass_kg, half_bogie_distance_Lc_m, half_wheelbase_Lt_m, b0_m,
-                       static_wheel_load_N):
-    """Seed eq. 48-50: vertical wheel-rail force of every wheel from the vehicle's accelerations.
-
-    car_acc : (n_veh, 3) car-body (z'', pitch'', roll'') in m/s2, rad/s2.
-    bogie_acc : (n_veh, 2, 3) front/rear bogie (z'', pitch'', roll'').
-    wheelset_acc : (n_veh, 4) wheelset z'' (wheelset 1 leading).
-    Inertias and geometry: scalars or (n_veh,) arrays. ``static_wheel_load_N`` = W_i, the static load of one
-    wheel (scalar, (n_veh,) or (n_veh, 4)).
-
-    Reading of eq. 48-50 in our axes (z up, pitch about +y lowers the front, roll about +x lifts the left):
-    the car body's inertia is shared by its four wheelsets, each bogie's by its two, each wheelset carries its
-    own; the pitch terms need the front (rear) bogie/wheelset to push down (up), hence the seed's (-1)^(j+1)
-    with our sign; the roll terms split between the left and right wheel through the lever b0::
-
-        F_ws = W_ws + M_c z_c''/4 -+ J_cy th_c''/(4 L_c) + M_t z_t''/2 -+ J_ty th_t''/(2 L_t) + M_w z_w''
-        F_L,R = F_ws/2 +- (J_cx ph_c''/8 + J_tx ph_t''/4) / b0
-
-    (upper sign: front bogie / leading wheelset of a bogie). The seed prints its F_wi per wheel; we follow the
-    same split. Returns (n_veh, 4, 2) wheel forces (N), last axis (left, right), positive = compression.
-    """
-    car_acc = np.asarray(car_acc, float)
-    bogie_acc = np.asarray(bogie_acc, float)
-    wheelset_acc = np.asarray(wheelset_acc, float)
-    n_veh = car_acc.shape[0]
-
-    def col(x):
-        return np.broadcast_to(np.asarray(x, float), (n_veh,))[:, None]
-
-    mc, jcy, jcx = col(car_mass_kg), col(car_pitch_inertia_kg_m2), col(car_roll_inertia_kg_m2)
-    mt, jty, jtx = col(bogie_mass_kg), col(bogie_pitch_inertia_kg_m2), col(bogie_roll_inertia_kg_m2)
-    mw, lc, lt, b0 = col(wheelset_mass_kg), col(half_bogie_distance_Lc_m), col(half_wheelbase_Lt_m), col(b0_m)
-    w = np.broadcast_to(np.asarray(static_wheel_load_N, float).reshape(-1, 1) if np.ndim(static_wheel_load_N) == 1
-                        else np.asarray(static_wheel_load_N, float), (n_veh, 4))
-    bog = np.array([0, 0, 1, 1])                          # bogie of each wheelset
-    front_bogie = np.array([1.0, 1.0, -1.0, -1.0])        # +1 under the front bogie
-    lead = np.array([1.0, -1.0, 1.0, -1.0])               # +1 leading wheelset of its bogie
-    zt, tht, pht = bogie_acc[:, bog, 0], bogie_acc[:, bog, 1], bogie_acc[:, bog, 2]
-    f_ws = (2.0 * w + mc * car_acc[:, [0]] / 4.0 - front_bogie * jcy * car_acc[:, [1]] / (4.0 * lc)
-            + mt * zt / 2.0 - lead * jty * tht / (2.0 * lt) + mw * wheelset_acc)
-    roll = (jcx * car_acc[:, [2]] / 8.0 + jtx * pht / 4.0) / b0
-    return np.stack([0.5 * f_ws + roll, 0.5 * f_ws - roll], axis=-1)
-
-
-def tight_reaction_forces(wheelset_acc, suspension_force, *, wheelset_mass_kg, wheelset_roll_inertia_kg_m2, b0_m,
-                          g_m_per_s2=9.81):
-    """Exact post-step recovery: the constraint reaction of each wheelset from its own equation of motion.
-
-    wheelset_acc : (n_ws, 3) constrained (y'', z'', phi'') of each wheelset.
-    suspension_force : (n_ws, 3) primary-suspension force (lateral, vertical, roll moment) on the wheelset.
-    Returns (lateral, vertical) wheel-rail force on each wheel, shape (n_ws, 2, 2) with axes (wheelset, side
-    (left, right), (Q_on_wheel_y, P)) where P > 0 presses the rail down. The lateral reaction is split
-    equally between the two wheels (the tight model cannot tell them apart); the roll moment about the
-    wheelset centre is carried by the vertical pair through the lever b0.
-    """
-    acc = np.asarray(wheelset_acc, float)
-    fs = np.asarray(suspension_force, float)
-    m = np.asarray(wheelset_mass_kg, float)
-    jx = np.asarray(wheelset_roll_inertia_kg_m2, float)
-    fy = m * acc[:, 0] - fs[:, 0]
-    fz = m * (acc[:, 1] + g_m_per_s2) - fs[:, 1]
-    mx = jx * acc[:, 2] - fs[:, 2]
-    left = np.stack([0.5 * fy, 0.5 * fz + mx / (2.0 * b0_m)], axis=-1)
-    right = np.stack([0.5 * fy, 0.5 * fz - mx / (2.0 * b0_m)], axis=-1)
-    return np.stack([left, right], axis=1)
+    q, qd, rail_disp, rail_vel, irr, irr_rate = kin
+    wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws = out
+    prm = params.prm
+    n_ws = q.shape[0]
+    r0 = prm[P_R0]
+    b0 = prm[P_B0]
+    cwr = prm[P_CWR]
+    lam = prm[P_LAM]
+    lclimb = prm[P_LCLIMB]
+    crest = prm[P_CREST]
+    thr = prm[P_THR]
+    v = max(abs(speed), 1.0)
+    has_x = qd.shape[1] > 4
+    for k in range(n_ws):
+        for c in range(5):
+            ws_force[k, c] = 0.0
+        for a in range(5):
+            for b in range(N_JAC_COLS):
+                jac_ws[k, a, b] = 0.0
+    for i in range(2 * n_ws):
+        k = i // 2
+        s = 1.0 if i % 2 == 0 else -1.0
+        n0 = params.static_load_N[i]
+        kn = params.normal_stiffness_N_per_m[i]
+        kf = params.flange_stiffness_N_per_m
+        y, z, ph, ps = q[k, 0], q[k, 1], q[k, 2], q[k, 3]
+        yd, psd = qd[k, 0], qd[k, 3]
+        xd = qd[k, 4] if has_x else 0.0
+        yr = rail_disp[i, 0] + irr[i, 0]
+        zr = rail_disp[i, 1] + irr[i, 1]
+        ydr = rail_vel[i, 0]              # the rail's material velocity (kernel docstring: Rail rates)
+        u = s * (y - yr)
+        d_rw = u - cwr
+        dz = lam * u - z + zr - s * b0 * ph
+        dz0 = prm[P_G] * n0 ** (2.0 / 3.0)
+        nn = n0 + kn * (dz - dz0)
+        f11 = prm[P_A11] * n0 ** (2.0 / 3.0)
+        f22 = prm[P_A22] * n0 ** (2.0 / 3.0)
+        fx = -f11 * (xd - v * lam * u / r0 - psd * s * b0) / v
+        fy_c = -f22 * (yd - v * ps - ydr) / v
+        pen = d_rw if d_rw > 0.0 else 0.0
+        ffl = -s * kf * pen
+        fy = fy_c + ffl - s * lam * nn
+        fz = nn
+        wheel_gen[i, 0] = fx
+        wheel_gen[i, 1] = fy
+        wheel_gen[i, 2] = fz
+        wheel_gen[i, 3] = s * b0 * fz + r0 * fy
+        wheel_gen[i, 4] = -s * b0 * fx
+        rail_force[i, 0] = -fx
+        rail_force[i, 1] = -fy
+        rail_force[i, 2] = -fz
+        for c in range(5):
+            ws_force[k, c] += wheel_gen[i, c]
+        # d(Fx, Fy, Fz, Mroll, Myaw)/d(y, z, phi, psi, y', z', phi', psi')
+        dn = np.zeros(N_JAC_COLS)
+        dn[0] = kn * lam * s
+        dn[1] = -kn
+        dn[2] = -kn * s * b0
+        dfy = np.zeros(N_JAC_COLS)
+        for a in range(N_JAC_COLS):
+            dfy[a] = -s * lam * dn[a]
+        dfy[4] += -f22 / v
+        dfy[3] += f22
+        if d_rw > 0.0:
+            dfy[0] += -kf
+        dfx = np.zeros(N_JAC_COLS)
+        dfx[0] = f11 * lam * s / r0
+        dfx[7] = f11 * s * b0 / v
+        dfx[J_XD] = -f11 / v
+        for a in range(N_JAC_COLS):
+            jac_wheel[i, 0, a] = dfx[a]
+            jac_wheel[i, 1, a] = dfy[a]
+            jac_wheel[i, 2, a] = dn[a]
+            jac_wheel[i, 3, a] = s * b0 * dn[a] + r0 * dfy[a]
+            jac_wheel[i, 4, a] = -s * b0 * dfx[a]
+            for r in range(5):
+                jac_ws[k, r, a] += jac_wheel[i, r, a]
+        for c in range(N_WHEEL_COLS):
+            wheel_out[i, c] = 0.0
+        wheel_out[i, W_N] = nn
+        wheel_out[i, W_Q] = -s * fy
+        wheel_out[i, W_P] = fz
+        wheel_out[i, W_DZ] = dz
+        wheel_out[i, W_DRW] = d_rw
+        wheel_out[i, W_LWRRD] = pen
+        wheel_out[i, W_PV] = nn
+        state[i] = state_code(pen, d_rw, lclimb, thr, True, crest)  # the tight model never detaches

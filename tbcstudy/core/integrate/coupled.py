@@ -45,60 +45,170 @@ The Jacobian returned for Newmark is the contact stiffness/damping on the vehicl
 y, z, roll, yaw) plus the bump stops' stiffness (car body and bogie DOFs of one car); the vehicle-mode coupling
 is left to the block-Jacobi iteration (see ``kernels``).
 
-``fargs`` layout (tuple; built by ``tbcstudy.core.simulate``), see ``FARGS``.
+The force function's arguments are one ``CoupledArgs`` (a NamedTuple of named groups, built by
+``tbcstudy.core.simulate.build_system``); the contact model is a plug-in (``tbcstudy.core.contact.interface``):
+its parameter object's type selects the compiled implementation, so the force function never names a model.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from tbcstudy.core.contact.kernel import (
-    J_XD,
-    N_JAC_COLS,
-    N_WHEEL_COLS,
-    P_A11,
-    P_A22,
-    P_B0,
-    P_CREST,
-    P_CWR,
-    P_G,
-    P_LAM,
-    P_LCLIMB,
-    P_R0,
-    P_THR,
-    W_DRW,
-    W_DZ,
-    W_LWRRD,
-    W_N,
-    W_P,
-    W_PV,
-    W_Q,
-    evaluate_contact,
-)
-from tbcstudy.core.contact.states import state_code
+from tbcstudy.core.contact.kernel import J_XD, W_DRW, W_LWRRD, W_N, W_P, W_Q, ContactOutputs
+from tbcstudy.core.contact.registry import WheelKinematics, contact_forces
 from tbcstudy.core.integrate.kernels import run_chunk
 from tbcstudy.core.integrate.stops import bump_stop_forces, bump_stop_jacobian
 
-__all__ = ["coupled_force", "coupled_record", "FARGS", "IP", "FP", "CONTACT_DETAILED", "CONTACT_TIGHT", "EVENT",
-           "MECHANISMS", "STATUS_DERAILED"]
+__all__ = ["coupled_force", "coupled_record", "CoupledArgs", "TrainArrays", "RailTable", "IrregularityTable",
+           "GroundMotion", "LocalTrackArrays", "LocalTrackWork", "StopArrays", "ForceWork", "Derailment",
+           "RecordArgs", "Recorded", "EVENT", "MECHANISMS", "STATUS_DERAILED"]
 
-FARGS = ("ip", "fp", "ws_dofs", "ws_offset", "f_const", "infl", "rail_table", "irr_table", "ground_acc", "prm",
-         "tight", "q", "qd", "rail_disp", "rail_vel", "irr", "irr_rate", "wheel_out", "wheel_gen", "ws_force",
-         "rail_force", "state", "jac_wheel", "jac_ws", "xw", "ag_now", "phirow", "row_t",
-         # the track's local dynamics under the wheels (module docstring, "Local track")
-         "loc_shape", "loc_dir", "loc_fp", "loc_coef", "loc_state", "loc_trial", "loc_phi", "loc_lin", "loc_force",
-         "loc_base", "loc_ctl",
-         # lateral bump stops (tbcstudy.core.vehicle.BumpStops; integrate.stops): dofs, coef, prm, work (n_stops, 3)
-         "stop_dofs", "stop_coef", "stop_prm", "stop_out",
-         # the derailment event (below)
-         "event", "in_contact")
-# the derailment event (fargs "event", float64 (5,)), written by coupled_record after the accepted step at which
-# a wheel's LWRRD reaches the derailment threshold or its rail passes the flange crest; the next force evaluation
-# then returns STATUS_DERAILED, which ends the run (kernels.STATUS_CODES). "in_contact" (n_w,) holds whether each
-# wheel was in contact at the previous accepted step, for the mechanism.
+
+class TrainArrays(NamedTuple):
+    """The train as the force function sees it: DOF numbers of each wheelset's (x, y, z, roll, yaw), its distance
+    behind the first axle, the constant load (gravity) and the ground-acceleration influence (n, 3)."""
+
+    n_vehicle_dof: int
+    wheelset_dofs: np.ndarray
+    wheelset_offset_m: np.ndarray
+    f_const: np.ndarray
+    influence: np.ndarray
+    speed_m_per_s: float
+
+
+class RailTable(NamedTuple):
+    """Mode shapes under the two rails, (n_x, 2 rails, 2 = lateral/vertical, n_m) on x0 + j dx."""
+
+    n_modes: int
+    table: np.ndarray
+    x0_m: float
+    dx_m: float
+
+
+class IrregularityTable(NamedTuple):
+    """Columns z_left, z_right, y_left, y_right and their x-slopes, on x0 + j dx."""
+
+    table: np.ndarray
+    x0_m: float
+    dx_m: float
+
+
+class GroundMotion(NamedTuple):
+    """Ground acceleration (n_t, 3) m/s2 on t0 + j dt."""
+
+    acceleration: np.ndarray
+    t0_s: float
+    dt_s: float
+
+
+class LocalTrackArrays(NamedTuple):
+    """The local track modes under each wheel (module docstring): shapes (n_xi, n_l) through the fastener bay
+    starting at x0, their directions (0 lateral, 1 vertical), the modelled track's extent and the Newmark
+    coefficients (11, n_l) at the run's dt (row 10: omega^2)."""
+
+    shape: np.ndarray
+    direction: np.ndarray
+    x0_m: float
+    bay_m: float
+    x_lo_m: float
+    x_hi_m: float
+    coef: np.ndarray
+
+
+class LocalTrackWork(NamedTuple):
+    """Committed and trial local states (n_w, 3, n_l), shapes under each wheel (n_w, 2, n_l), the affine rail-head
+    response (n_w, 2, 4), the rail-force iterate (n_w, 2), the modal rail motion (n_w, 2, 2) and the control
+    integers ``ctl`` (LC_*)."""
+
+    state: np.ndarray
+    trial: np.ndarray
+    phi: np.ndarray
+    lin: np.ndarray
+    force: np.ndarray
+    base: np.ndarray
+    ctl: np.ndarray
+
+
+class StopArrays(NamedTuple):
+    """Lateral bump stops (tbcstudy.core.vehicle.BumpStops; integrate.stops) and their work rows (n_stops, 3)."""
+
+    dofs: np.ndarray
+    coef: np.ndarray
+    prm: np.ndarray
+    out: np.ndarray
+
+
+class ForceWork(NamedTuple):
+    """Per-evaluation work: wheel positions, the ground acceleration now, mode-shape rows under the wheels
+    (n_w, 3, n_m) and the time they were made for."""
+
+    x_wheel_m: np.ndarray
+    ag_now: np.ndarray
+    phirow: np.ndarray
+    row_t: np.ndarray
+
+
+class Derailment(NamedTuple):
+    """The derailment event (EVENT fields, float64 (5,)), whether each wheel was in contact at the previous
+    accepted step, and the event's thresholds; ``enabled`` is False for a model that cannot derail."""
+
+    event: np.ndarray
+    in_contact: np.ndarray
+    threshold_m: float
+    crest_m: float
+    enabled: bool
+
+
+class CoupledArgs(NamedTuple):
+    """Everything the coupled force and record functions read and write (one object, named groups)."""
+
+    train: TrainArrays
+    rails: RailTable
+    irregularity: IrregularityTable
+    ground: GroundMotion
+    contact: object            # the contact model's parameters (tbcstudy.core.contact.interface)
+    kin: WheelKinematics
+    out: ContactOutputs
+    work: ForceWork
+    local: LocalTrackArrays
+    local_work: LocalTrackWork
+    stops: StopArrays
+    derailment: Derailment
+
+
+class Recorded(NamedTuple):
+    """The stored outputs, one row per ``stride``-th step (tbcstudy.core.simulate turns them into a Response)."""
+
+    t: np.ndarray
+    N: np.ndarray
+    Q: np.ndarray
+    P: np.ndarray
+    lwrrd: np.ndarray
+    d_rw: np.ndarray
+    state: np.ndarray
+    y_wheelset: np.ndarray
+    carbody_acc: np.ndarray
+    carbody_disp: np.ndarray
+    bridge_disp: np.ndarray
+    bridge_acc: np.ndarray
+    ground_acc: np.ndarray
+    stop_disp: np.ndarray
+
+
+class RecordArgs(NamedTuple):
+    stride: int
+    car_dofs: np.ndarray
+    mid_rows: np.ndarray
+    out: Recorded
+
+
+# the derailment event (Derailment.event, float64 (5,)), written by coupled_record after the accepted step at
+# which a wheel's LWRRD reaches the derailment threshold or its rail passes the flange crest; the next force
+# evaluation then returns STATUS_DERAILED, which ends the run (kernels.STATUS_CODES).
 EVENT = ("derailed", "wheel", "time_s", "mechanism", "d_rw_m")
 E_FLAG, E_WHEEL, E_TIME, E_MECH, E_DRW = range(5)
 # mechanism codes: the wheel was in contact at the crossing or the step before (it climbed its flange), or it was
@@ -106,27 +216,16 @@ E_FLAG, E_WHEEL, E_TIME, E_MECH, E_DRW = range(5)
 MECH_FLANGE_CLIMB, MECH_LIFT_OFF = 1, 2
 MECHANISMS = {MECH_FLANGE_CLIMB: "flange_climb", MECH_LIFT_OFF: "lift_off"}
 STATUS_DERAILED = 4
-# integer parameters
-IP = ("n_v", "n_m", "n_ws", "contact_model", "n_ground")
-# float parameters
-FP = ("speed", "rail_x0", "rail_dx", "irr_x0", "irr_dx", "ground_t0", "ground_dt")
-CONTACT_DETAILED, CONTACT_TIGHT = 0, 1
 # numba's disk cache does not notice edits in the modules these functions call (the contact kernel), so a stale
 # cache would silently run old contact code; compile per process (about 10 s) until those modules settle
 _CACHE = False
-# tight-model parameters per wheel: static load N0, linearised normal stiffness, flange spring
-T_N0, T_K, T_KF = range(3)
-# local track: loc_ctl entries (mode, inner contact evaluations, force evaluations whose inner iteration hit
-# the cap, the cap), the modes, and the tolerance on the rail-head displacement mismatch
+# local track: LocalTrackWork.ctl entries (mode, inner contact evaluations, force evaluations whose inner
+# iteration hit the cap, the cap), the modes, and the tolerance on the rail-head displacement mismatch
 LC_MODE, LC_ITER, LC_NOCONV, LC_MAXIT = range(4)
 LOCAL_STATIC, LOCAL_DYNAMIC = 0, 1
 LOCAL_MAX_ITERATIONS = 30
 LOCAL_TOL_M = 1.0e-12       # 1e-12 m of rail head times the 1.5e9 N/m Hertz stiffness = 1.5e-3 N
 LOCAL_MIN_DET = 0.1         # below this determinant of I + A the Newton step on the rail force is not taken
-# positions of the arrays the record function reads (FARGS is the one list of names)
-(_I_WHEEL_OUT, _I_STATE, _I_AG, _I_LOC_STATE, _I_LOC_TRIAL, _I_STOP_DOFS, _I_STOP_COEF, _I_EVENT,
- _I_IN_CONTACT) = (FARGS.index(name) for name in ("wheel_out", "state", "ag_now", "loc_state", "loc_trial",
-                                                    "stop_dofs", "stop_coef", "event", "in_contact"))
 
 
 @njit(cache=_CACHE)
@@ -192,24 +291,25 @@ def _scatter_row(phirow, i, fl, fv, f, off):
 
 
 @njit(cache=_CACHE, fastmath=True)
-def _local_rows(loc_shape, loc_fp, x, loc_phi, i):
+def _local_rows(lt, x, loc_phi, i):
     """Local track mode shapes under wheel i at x: ``loc_phi[i, 0]`` = phi_k(xi), ``loc_phi[i, 1]`` = d phi_k/dx
-    (linear in the bay coordinate xi = (x - x0)/bay mod 1; loc_fp = (x0, bay, x_lo, x_hi); zero off the
-    modelled track, where the rails are on rigid ground)."""
+    (linear in the bay coordinate xi = (x - x0)/bay mod 1; zero off the modelled track [x_lo, x_hi], where the
+    rails are on rigid ground)."""
+    loc_shape = lt.shape
     nl = loc_shape.shape[1]
-    if x < loc_fp[2] or x > loc_fp[3]:
+    if x < lt.x_lo_m or x > lt.x_hi_m:
         for k in range(nl):
             loc_phi[i, 0, k] = 0.0
             loc_phi[i, 1, k] = 0.0
         return
-    s = (x - loc_fp[0]) / loc_fp[1]
+    s = (x - lt.x0_m) / lt.bay_m
     nxi = loc_shape.shape[0]
     g = (s - math.floor(s)) * (nxi - 1)
     j = int(math.floor(g))
     if j > nxi - 2:
         j = nxi - 2
     w = g - j
-    inv = (nxi - 1) / loc_fp[1]
+    inv = (nxi - 1) / lt.bay_m
     for k in range(nl):
         a = loc_shape[j, k]
         b = loc_shape[j + 1, k]
@@ -325,271 +425,200 @@ def _local_condense(jac_wheel, jac_ws, loc_lin, n_ws):
 
 
 @njit(cache=_CACHE)
-def _tight_contact(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, tight,
-                   wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws):
-    """The always-in-contact comparison model of seed Sec. 4.2 (a "tight" wheel-rail contact).
-
-    Knife-edge rail, conical tread, first-order kinematics: the normal force is the Hertz law linearised at the
-    static load and *bilateral* (it may become negative: the wheel never leaves the rail); the flange is a
-    linear lateral spring beyond the flange clearance (the seed's simplified flange contact, Fig. 12b); creep
-    is Kalker's linear law at the static load, not saturated. Same outputs as ``evaluate_contact``.
-    """
-    n_ws = q.shape[0]
-    r0 = prm[P_R0]
-    b0 = prm[P_B0]
-    cwr = prm[P_CWR]
-    lam = prm[P_LAM]
-    lclimb = prm[P_LCLIMB]
-    crest = prm[P_CREST]
-    thr = prm[P_THR]
-    v = max(abs(speed), 1.0)
-    has_x = qd.shape[1] > 4
-    for k in range(n_ws):
-        for c in range(5):
-            ws_force[k, c] = 0.0
-        for a in range(5):
-            for b in range(N_JAC_COLS):
-                jac_ws[k, a, b] = 0.0
-    for i in range(2 * n_ws):
-        k = i // 2
-        s = 1.0 if i % 2 == 0 else -1.0
-        n0 = tight[i, T_N0]
-        kn = tight[i, T_K]
-        kf = tight[i, T_KF]
-        y, z, ph, ps = q[k, 0], q[k, 1], q[k, 2], q[k, 3]
-        yd, psd = qd[k, 0], qd[k, 3]
-        xd = qd[k, 4] if has_x else 0.0
-        yr = rail_disp[i, 0] + irr[i, 0]
-        zr = rail_disp[i, 1] + irr[i, 1]
-        ydr = rail_vel[i, 0]              # the rail's material velocity (kernel docstring: Rail rates)
-        u = s * (y - yr)
-        d_rw = u - cwr
-        dz = lam * u - z + zr - s * b0 * ph
-        dz0 = prm[P_G] * n0 ** (2.0 / 3.0)
-        nn = n0 + kn * (dz - dz0)
-        f11 = prm[P_A11] * n0 ** (2.0 / 3.0)
-        f22 = prm[P_A22] * n0 ** (2.0 / 3.0)
-        fx = -f11 * (xd - v * lam * u / r0 - psd * s * b0) / v
-        fy_c = -f22 * (yd - v * ps - ydr) / v
-        pen = d_rw if d_rw > 0.0 else 0.0
-        ffl = -s * kf * pen
-        fy = fy_c + ffl - s * lam * nn
-        fz = nn
-        wheel_gen[i, 0] = fx
-        wheel_gen[i, 1] = fy
-        wheel_gen[i, 2] = fz
-        wheel_gen[i, 3] = s * b0 * fz + r0 * fy
-        wheel_gen[i, 4] = -s * b0 * fx
-        rail_force[i, 0] = -fx
-        rail_force[i, 1] = -fy
-        rail_force[i, 2] = -fz
-        for c in range(5):
-            ws_force[k, c] += wheel_gen[i, c]
-        # d(Fx, Fy, Fz, Mroll, Myaw)/d(y, z, phi, psi, y', z', phi', psi')
-        dn = np.zeros(N_JAC_COLS)
-        dn[0] = kn * lam * s
-        dn[1] = -kn
-        dn[2] = -kn * s * b0
-        dfy = np.zeros(N_JAC_COLS)
-        for a in range(N_JAC_COLS):
-            dfy[a] = -s * lam * dn[a]
-        dfy[4] += -f22 / v
-        dfy[3] += f22
-        if d_rw > 0.0:
-            dfy[0] += -kf
-        dfx = np.zeros(N_JAC_COLS)
-        dfx[0] = f11 * lam * s / r0
-        dfx[7] = f11 * s * b0 / v
-        dfx[J_XD] = -f11 / v
-        for a in range(N_JAC_COLS):
-            jac_wheel[i, 0, a] = dfx[a]
-            jac_wheel[i, 1, a] = dfy[a]
-            jac_wheel[i, 2, a] = dn[a]
-            jac_wheel[i, 3, a] = s * b0 * dn[a] + r0 * dfy[a]
-            jac_wheel[i, 4, a] = -s * b0 * dfx[a]
-            for r in range(5):
-                jac_ws[k, r, a] += jac_wheel[i, r, a]
-        for c in range(N_WHEEL_COLS):
-            wheel_out[i, c] = 0.0
-        wheel_out[i, W_N] = nn
-        wheel_out[i, W_Q] = -s * fy
-        wheel_out[i, W_P] = fz
-        wheel_out[i, W_DZ] = dz
-        wheel_out[i, W_DRW] = d_rw
-        wheel_out[i, W_LWRRD] = pen
-        wheel_out[i, W_PV] = nn
-        state[i] = state_code(pen, d_rw, lclimb, thr, True, crest)  # the tight model never detaches
-
-
-@njit(cache=_CACHE)
-def _contact(model, q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, tight, wheel_out, wheel_gen,
-             ws_force, rail_force, state, jac_wheel, jac_ws):
-    """All wheels' contact forces, states and Jacobians with the chosen contact model."""
-    if model == CONTACT_TIGHT:
-        _tight_contact(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, tight, wheel_out, wheel_gen,
-                       ws_force, rail_force, state, jac_wheel, jac_ws)
-    else:
-        evaluate_contact(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, wheel_out, wheel_gen, ws_force,
-                         rail_force, state, jac_wheel, jac_ws)
-
-
-@njit(cache=_CACHE)
-def coupled_force(t, u, v, f, Ju, Jv, want_jac, fargs):
-    """The ``force`` function of the coupled system (module docstring); returns 0, or 1 on a NaN force."""
-    (ip, fp, ws_dofs, ws_offset, f_const, infl, rail_table, irr_table, ground_acc, prm, tight, q, qd,
-     rail_disp, rail_vel, irr, irr_rate, wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws,
-     xw, ag_now, phirow, row_t, loc_shape, loc_dir, loc_fp, loc_coef, loc_state, loc_trial, loc_phi, loc_lin,
-     loc_force, loc_base, loc_ctl, stop_dofs, stop_coef, stop_prm, stop_out, event, in_contact) = fargs
-    if event[E_FLAG] > 0.0:
-        return STATUS_DERAILED          # a wheel derailed at the last accepted step: the run ends there
-    n_v = ip[0]
-    n_m = ip[1]
-    n_ws = ip[2]
-    n_l = loc_dir.shape[0]
-    speed = fp[0]
-    n = u.shape[0]
-    # ground acceleration at t (linear in the run's samples)
-    ng = ground_acc.shape[0]
+def _ground_now(t, ground, ag_now):
+    """The ground acceleration at t, linear in the run's samples (0 off the record)."""
     for c in range(3):
         ag_now[c] = 0.0
+    ng = ground.acceleration.shape[0]
     if ng > 1:
-        jg, wg = _grid(t, fp[5], fp[6], ng)
+        jg, wg = _grid(t, ground.t0_s, ground.dt_s, ng)
         if jg >= 0:
             for c in range(3):
-                ag_now[c] = (1.0 - wg) * ground_acc[jg, c] + wg * ground_acc[jg + 1, c]
-    for i in range(n):
-        f[i] = f_const[i] - infl[i, 0] * ag_now[0] - infl[i, 1] * ag_now[1] - infl[i, 2] * ag_now[2]
-    # wheelset kinematics (y, z, roll, yaw)
-    for k in range(n_ws):
+                ag_now[c] = (1.0 - wg) * ground.acceleration[jg, c] + wg * ground.acceleration[jg + 1, c]
+
+
+@njit(cache=_CACHE)
+def _wheelset_kinematics(u, v, ws_dofs, kin):
+    """The contact's wheelset coordinates (y, z, roll, yaw[, x]) and rates from the state."""
+    q, qd = kin.q, kin.qd
+    for k in range(ws_dofs.shape[0]):
         for a in range(4):
             q[k, a] = u[ws_dofs[k, a + 1]]
             qd[k, a] = v[ws_dofs[k, a + 1]]
         if q.shape[1] > 4:              # the longitudinal DOF: its rate enters the longitudinal creepage
             q[k, 4] = u[ws_dofs[k, 0]]
             qd[k, 4] = v[ws_dofs[k, 0]]
-    # rails and irregularity under the wheels
-    nx = rail_table.shape[0]
-    nxi = irr_table.shape[0]
-    # mode-shape rows under the wheels: recomputed only when t changes (not in every Newton iteration)
-    new_rows = row_t[0] != t
-    row_t[0] = t
-    for i in range(2 * n_ws):
+
+
+@njit(cache=_CACHE)
+def _irregularity_under(irr_tab, x, i, r, speed, kin):
+    """Irregularity (lateral, vertical) under wheel i on rail r at x, and its rate along the path."""
+    table = irr_tab.table
+    nxi = table.shape[0]
+    ji, wi = _grid(x, irr_tab.x0_m, irr_tab.dx_m, nxi)
+    if ji < 0:
+        ji, wi = (0, 0.0) if x < irr_tab.x0_m else (nxi - 2, 1.0)
+    # table columns: z_left, z_right, y_left, y_right, then their x-slopes
+    cz = r
+    cy = 2 + r
+    kin.irr[i, 0] = (1.0 - wi) * table[ji, cy] + wi * table[ji + 1, cy]
+    kin.irr[i, 1] = (1.0 - wi) * table[ji, cz] + wi * table[ji + 1, cz]
+    kin.irr_rate[i, 0] = speed * ((1.0 - wi) * table[ji, cy + 4] + wi * table[ji + 1, cy + 4])
+    kin.irr_rate[i, 1] = speed * ((1.0 - wi) * table[ji, cz + 4] + wi * table[ji + 1, cz + 4])
+
+
+@njit(cache=_CACHE)
+def _rails_under_wheels(t, u, v, fa):
+    """Steps 1-2 of the module docstring: wheel positions, the modal rail motion under every wheel (rows made
+    only when t changes, not in every Newton iteration), the local track's predictor and the irregularity."""
+    tr, rails, lt, lw, kin, wk = fa.train, fa.rails, fa.local, fa.local_work, fa.kin, fa.work
+    n_m = rails.n_modes
+    n_l = lt.direction.shape[0]
+    speed = tr.speed_m_per_s
+    nx = rails.table.shape[0]
+    new_rows = wk.row_t[0] != t
+    wk.row_t[0] = t
+    for i in range(2 * tr.wheelset_dofs.shape[0]):
         k = i // 2
         r = i % 2
-        x = speed * t - ws_offset[k]
-        xw[i] = x
+        x = speed * t - tr.wheelset_offset_m[k]
+        wk.x_wheel_m[i] = x
         if n_m > 0 and new_rows:
-            j, w = _grid(x, fp[1], fp[2], nx)
-            _interp_rows(rail_table, j, w, r, fp[2], phirow, i)
+            j, w = _grid(x, rails.x0_m, rails.dx_m, nx)
+            _interp_rows(rails.table, j, w, r, rails.dx_m, wk.phirow, i)
         if n_m > 0:
-            _rail_motion(phirow, i, u, v, n_v, speed, rail_disp, rail_vel)
+            _rail_motion(wk.phirow, i, u, v, tr.n_vehicle_dof, speed, kin.rail_disp, kin.rail_vel)
         else:
             for c in range(2):
-                rail_disp[i, c] = 0.0
-                rail_vel[i, c] = 0.0
+                kin.rail_disp[i, c] = 0.0
+                kin.rail_vel[i, c] = 0.0
         if n_l > 0 and new_rows:
-            _local_rows(loc_shape, loc_fp, x, loc_phi, i)
-            _local_predict(loc_phi, loc_dir, loc_coef, loc_state, i, speed, loc_ctl[LC_MODE] == LOCAL_STATIC,
-                           loc_lin)
-        ji, wi = _grid(x, fp[3], fp[4], nxi)
-        if ji < 0:
-            ji, wi = (0, 0.0) if x < fp[3] else (nxi - 2, 1.0)
-        # table columns: z_left, z_right, y_left, y_right, then their x-slopes
-        cz = r
-        cy = 2 + r
-        irr[i, 0] = (1.0 - wi) * irr_table[ji, cy] + wi * irr_table[ji + 1, cy]
-        irr[i, 1] = (1.0 - wi) * irr_table[ji, cz] + wi * irr_table[ji + 1, cz]
-        irr_rate[i, 0] = speed * ((1.0 - wi) * irr_table[ji, cy + 4] + wi * irr_table[ji + 1, cy + 4])
-        irr_rate[i, 1] = speed * ((1.0 - wi) * irr_table[ji, cz + 4] + wi * irr_table[ji + 1, cz + 4])
-    if n_l == 0:
-        _contact(ip[3], q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, tight, wheel_out, wheel_gen,
-                 ws_force, rail_force, state, jac_wheel, jac_ws)
-    else:
-        # the rail force of every wheel consistent with its local track (module docstring, "Local track")
-        static = loc_ctl[LC_MODE] == LOCAL_STATIC
-        for i in range(2 * n_ws):
+            _local_rows(lt, x, lw.phi, i)
+            _local_predict(lw.phi, lt.direction, lt.coef, lw.state, i, speed, lw.ctl[LC_MODE] == LOCAL_STATIC,
+                           lw.lin)
+        _irregularity_under(fa.irregularity, x, i, r, speed, kin)
+
+
+@njit(cache=_CACHE)
+def _contact_with_local_track(fa):
+    """Step 3 with the local track: the rail force of every wheel consistent with its local track (module
+    docstring, "Local track"); returns 1 on a NaN mismatch, else 0."""
+    lt, lw, kin, out = fa.local, fa.local_work, fa.kin, fa.out
+    speed = fa.train.speed_m_per_s
+    n_w = kin.rail_disp.shape[0]
+    loc_base, loc_lin, loc_force, loc_ctl = lw.base, lw.lin, lw.force, lw.ctl
+    wheel_gen, jac_wheel = out.wheel_gen, out.jac_wheel
+    static = loc_ctl[LC_MODE] == LOCAL_STATIC
+    for i in range(n_w):
+        for c in range(2):
+            loc_base[i, 0, c] = kin.rail_disp[i, c]
+            loc_base[i, 1, c] = kin.rail_vel[i, c]
+    it = 0
+    while True:
+        for i in range(n_w):
             for c in range(2):
-                loc_base[i, 0, c] = rail_disp[i, c]
-                loc_base[i, 1, c] = rail_vel[i, c]
-        it = 0
-        while True:
-            for i in range(2 * n_ws):
-                for c in range(2):
-                    rail_disp[i, c] = loc_base[i, 0, c] + loc_lin[i, c, 0] + loc_lin[i, c, 2] * loc_force[i, c]
-                    rail_vel[i, c] = loc_base[i, 1, c] + loc_lin[i, c, 1] + loc_lin[i, c, 3] * loc_force[i, c]
-            _contact(ip[3], q, qd, rail_disp, rail_vel, irr, irr_rate, speed, prm, tight, wheel_out, wheel_gen,
-                     ws_force, rail_force, state, jac_wheel, jac_ws)
-            it += 1
-            # the outputs stay those of the evaluation at the converged iterate: test first, then update
-            mis = 0.0
-            for i in range(2 * n_ws):
-                r0 = loc_force[i, 0] + wheel_gen[i, 1]
-                r1 = loc_force[i, 1] + wheel_gen[i, 2]
-                mis = max(mis, abs(r0) * loc_lin[i, 0, 2], abs(r1) * loc_lin[i, 1, 2])
-            if not np.isfinite(mis):
-                return 1
-            if mis <= LOCAL_TOL_M:
-                break
-            if it >= loc_ctl[LC_MAXIT]:
-                loc_ctl[LC_NOCONV] += 1
-                break
-            for i in range(2 * n_ws):
-                _local_update(jac_wheel, wheel_gen, loc_lin, loc_force, i)
-        loc_ctl[LC_ITER] += it
-        for i in range(2 * n_ws):
-            _local_trial(loc_phi, loc_dir, loc_coef, loc_state, loc_trial, i, static, -wheel_gen[i, 1],
-                         -wheel_gen[i, 2])
-        _local_condense(jac_wheel, jac_ws, loc_lin, n_ws)
-    # forces on the wheelsets: wheel_gen columns (Fx, Fy, Fz, Mroll, Myaw) = DOF order (x, y, z, roll, yaw)
-    for k in range(n_ws):
-        for a in range(5):
-            f[ws_dofs[k, a]] += ws_force[k, a]
-    # rail forces on the modes (transpose of the interpolation)
-    if n_m > 0:
-        for i in range(2 * n_ws):
-            _scatter_row(phirow, i, rail_force[i, 1], rail_force[i, 2], f, n_v)
-    # the secondary suspension's lateral bump stops (car body - bogie)
-    bump_stop_forces(u, f, stop_dofs, stop_coef, stop_prm, stop_out)
-    for i in range(n):
-        if not np.isfinite(f[i]):
+                kin.rail_disp[i, c] = loc_base[i, 0, c] + loc_lin[i, c, 0] + loc_lin[i, c, 2] * loc_force[i, c]
+                kin.rail_vel[i, c] = loc_base[i, 1, c] + loc_lin[i, c, 1] + loc_lin[i, c, 3] * loc_force[i, c]
+        contact_forces(fa.contact, kin, speed, out)
+        it += 1
+        # the outputs stay those of the evaluation at the converged iterate: test first, then update
+        mis = 0.0
+        for i in range(n_w):
+            r0 = loc_force[i, 0] + wheel_gen[i, 1]
+            r1 = loc_force[i, 1] + wheel_gen[i, 2]
+            mis = max(mis, abs(r0) * loc_lin[i, 0, 2], abs(r1) * loc_lin[i, 1, 2])
+        if not np.isfinite(mis):
             return 1
-    if want_jac:
-        nd = Ju.shape[0]
-        for i in range(nd):
-            for j in range(nd):
-                Ju[i, j] = 0.0
-                Jv[i, j] = 0.0
-        # jac_ws rows: (Fx, Fy, Fz, M_roll, M_yaw) = DOFs (x, y, z, roll, yaw); columns (y, z, roll, yaw, rates)
-        for k in range(n_ws):
-            for a in range(5):
-                da = ws_dofs[k, a]
-                for b in range(4):
-                    db = ws_dofs[k, b + 1]
-                    Ju[da, db] += jac_ws[k, a, b]
-                    Jv[da, db] += jac_ws[k, a, 4 + b]
-                Jv[da, ws_dofs[k, 0]] += jac_ws[k, a, J_XD]
-        bump_stop_jacobian(Ju, stop_dofs, stop_coef, stop_out)
+        if mis <= LOCAL_TOL_M:
+            break
+        if it >= loc_ctl[LC_MAXIT]:
+            loc_ctl[LC_NOCONV] += 1
+            break
+        for i in range(n_w):
+            _local_update(jac_wheel, wheel_gen, loc_lin, loc_force, i)
+    loc_ctl[LC_ITER] += it
+    for i in range(n_w):
+        _local_trial(lw.phi, lt.direction, lt.coef, lw.state, lw.trial, i, static, -wheel_gen[i, 1],
+                     -wheel_gen[i, 2])
+    _local_condense(jac_wheel, out.jac_ws, loc_lin, n_w // 2)
     return 0
 
 
 @njit(cache=_CACHE)
-def _detect_derailment(t, fargs):
+def _coupled_jacobian(fa, Ju, Jv):
+    """The contact stiffness/damping on the wheelsets' DOFs and the bump stops' stiffness (module docstring)."""
+    ws_dofs, jac_ws = fa.train.wheelset_dofs, fa.out.jac_ws
+    nd = Ju.shape[0]
+    for i in range(nd):
+        for j in range(nd):
+            Ju[i, j] = 0.0
+            Jv[i, j] = 0.0
+    # jac_ws rows: (Fx, Fy, Fz, M_roll, M_yaw) = DOFs (x, y, z, roll, yaw); columns (y, z, roll, yaw, rates)
+    for k in range(ws_dofs.shape[0]):
+        for a in range(5):
+            da = ws_dofs[k, a]
+            for b in range(4):
+                db = ws_dofs[k, b + 1]
+                Ju[da, db] += jac_ws[k, a, b]
+                Jv[da, db] += jac_ws[k, a, 4 + b]
+            Jv[da, ws_dofs[k, 0]] += jac_ws[k, a, J_XD]
+    st = fa.stops
+    bump_stop_jacobian(Ju, st.dofs, st.coef, st.out)
+
+
+@njit(cache=_CACHE)
+def coupled_force(t, u, v, f, Ju, Jv, want_jac, fa):
+    """The ``force`` function of the coupled system (module docstring); returns 0, or 1 on a NaN force."""
+    if fa.derailment.event[E_FLAG] > 0.0:
+        return STATUS_DERAILED          # a wheel derailed at the last accepted step: the run ends there
+    tr, out = fa.train, fa.out
+    n_v = tr.n_vehicle_dof
+    n = u.shape[0]
+    ag_now = fa.work.ag_now
+    _ground_now(t, fa.ground, ag_now)
+    infl = tr.influence
+    for i in range(n):
+        f[i] = tr.f_const[i] - infl[i, 0] * ag_now[0] - infl[i, 1] * ag_now[1] - infl[i, 2] * ag_now[2]
+    _wheelset_kinematics(u, v, tr.wheelset_dofs, fa.kin)
+    _rails_under_wheels(t, u, v, fa)
+    if fa.local.direction.shape[0] == 0:
+        contact_forces(fa.contact, fa.kin, tr.speed_m_per_s, out)
+    elif _contact_with_local_track(fa) != 0:
+        return 1
+    # forces on the wheelsets: wheel_gen columns (Fx, Fy, Fz, Mroll, Myaw) = DOF order (x, y, z, roll, yaw)
+    ws_dofs = tr.wheelset_dofs
+    for k in range(ws_dofs.shape[0]):
+        for a in range(5):
+            f[ws_dofs[k, a]] += out.ws_force[k, a]
+    # rail forces on the modes (transpose of the interpolation)
+    if fa.rails.n_modes > 0:
+        for i in range(2 * ws_dofs.shape[0]):
+            _scatter_row(fa.work.phirow, i, out.rail_force[i, 1], out.rail_force[i, 2], f, n_v)
+    # the secondary suspension's lateral bump stops (car body - bogie)
+    st = fa.stops
+    bump_stop_forces(u, f, st.dofs, st.coef, st.prm, st.out)
+    for i in range(n):
+        if not np.isfinite(f[i]):
+            return 1
+    if want_jac:
+        _coupled_jacobian(fa, Ju, Jv)
+    return 0
+
+
+@njit(cache=_CACHE)
+def _detect_derailment(t, fa):
     """The derailment event (see EVENT): the first wheel whose LWRRD reaches the derailment threshold
-    (prm P_THR, scenario indices.lwrrd_threshold_m) or whose rail passes the flange crest, at an accepted state
-    of the detailed contact model (the tight comparison model is always in contact by construction)."""
-    ip = fargs[0]
-    prm = fargs[9]
-    wheel_out = fargs[_I_WHEEL_OUT]
-    event = fargs[_I_EVENT]
-    in_contact = fargs[_I_IN_CONTACT]
-    if ip[3] != CONTACT_DETAILED:
+    (scenario indices.lwrrd_threshold_m) or whose rail passes the flange crest, at an accepted state of a
+    contact model that can derail (the tight comparison model is always in contact by construction)."""
+    dr = fa.derailment
+    wheel_out = fa.out.wheel_out
+    event, in_contact = dr.event, dr.in_contact
+    if not dr.enabled:
         return
     if event[E_FLAG] == 0.0:
-        thr = prm[P_THR]
-        crest = prm[P_CREST]
         for i in range(wheel_out.shape[0]):
             d = wheel_out[i, W_DRW]
-            if d >= thr or d > crest:
+            if d >= dr.threshold_m or d > dr.crest_m:
                 event[E_FLAG] = 1.0
                 event[E_WHEEL] = i
                 event[E_TIME] = t
@@ -602,42 +631,40 @@ def _detect_derailment(t, fargs):
 
 
 @njit(cache=_CACHE)
-def coupled_record(k, t, u, v, a, fargs, rargs):
-    """Detect a derailment after every accepted step, and store every ``stride``-th state's outputs (see
-    ``tbcstudy.core.simulate`` for the rargs layout)."""
-    (ri, car_dofs, mid_rows, out_t, out_N, out_Q, out_P, out_lw, out_drw, out_state, out_yw, out_cb_acc,
-     out_cb_disp, out_br_disp, out_br_acc, out_ag, out_stop) = rargs
+def coupled_record(k, t, u, v, a, fa, ra):
+    """Detect a derailment after every accepted step, and store every ``stride``-th state's outputs."""
     # the local track modes' state at the accepted step (the last force evaluation was made there)
-    fargs[_I_LOC_STATE][:] = fargs[_I_LOC_TRIAL]
-    _detect_derailment(t, fargs)
-    stride = ri[0]
-    if k % stride != 0:
+    fa.local_work.state[:] = fa.local_work.trial
+    _detect_derailment(t, fa)
+    if k % ra.stride != 0:
         return None
-    r = k // stride
-    if r >= out_t.shape[0]:
+    r = k // ra.stride
+    rec = ra.out
+    if r >= rec.t.shape[0]:
         return None
-    ip = fargs[0]
-    ws_dofs = fargs[2]
-    wheel_out = fargs[_I_WHEEL_OUT]
-    state = fargs[_I_STATE]
-    ag = fargs[_I_AG]
-    n_v = ip[0]
-    n_m = ip[1]
-    out_t[r] = t
+    ws_dofs = fa.train.wheelset_dofs
+    wheel_out = fa.out.wheel_out
+    state = fa.out.state
+    ag = fa.work.ag_now
+    n_v = fa.train.n_vehicle_dof
+    n_m = fa.rails.n_modes
+    rec.t[r] = t
     for i in range(wheel_out.shape[0]):
-        out_N[r, i] = wheel_out[i, W_N]
-        out_Q[r, i] = wheel_out[i, W_Q]
-        out_P[r, i] = wheel_out[i, W_P]
-        out_lw[r, i] = wheel_out[i, W_LWRRD]
-        out_drw[r, i] = wheel_out[i, W_DRW]
-        out_state[r, i] = state[i]
-        out_yw[r, i] = u[ws_dofs[i // 2, 1]]
+        rec.N[r, i] = wheel_out[i, W_N]
+        rec.Q[r, i] = wheel_out[i, W_Q]
+        rec.P[r, i] = wheel_out[i, W_P]
+        rec.lwrrd[r, i] = wheel_out[i, W_LWRRD]
+        rec.d_rw[r, i] = wheel_out[i, W_DRW]
+        rec.state[r, i] = state[i]
+        rec.y_wheelset[r, i] = u[ws_dofs[i // 2, 1]]
+    car_dofs = ra.car_dofs
     for c in range(car_dofs.shape[0]):
         d0 = car_dofs[c]
-        out_cb_acc[r, c, 0] = a[d0 + 1] + ag[1]
-        out_cb_acc[r, c, 1] = a[d0 + 2] + ag[2]
-        out_cb_disp[r, c, 0] = u[d0 + 1]
-        out_cb_disp[r, c, 1] = u[d0 + 2]
+        rec.carbody_acc[r, c, 0] = a[d0 + 1] + ag[1]
+        rec.carbody_acc[r, c, 1] = a[d0 + 2] + ag[2]
+        rec.carbody_disp[r, c, 0] = u[d0 + 1]
+        rec.carbody_disp[r, c, 1] = u[d0 + 2]
+    mid_rows = ra.mid_rows
     for s in range(mid_rows.shape[0]):
         for c in range(2):
             sd = 0.0
@@ -645,28 +672,24 @@ def coupled_record(k, t, u, v, a, fargs, rargs):
             for m in range(n_m):
                 sd += mid_rows[s, c, m] * u[n_v + m]
                 sa += mid_rows[s, c, m] * a[n_v + m]
-            out_br_disp[r, s, c] = sd
-            out_br_acc[r, s, c] = sa + ag[1 + c]
+            rec.bridge_disp[r, s, c] = sd
+            rec.bridge_acc[r, s, c] = sa + ag[1 + c]
     for c in range(3):
-        out_ag[r, c] = ag[c]
+        rec.ground_acc[r, c] = ag[c]
     # car body - bogie lateral displacement at each bump stop (recomputed: the last force evaluation may not be
     # the accepted state's when the record follows a converged Newton update)
-    stop_dofs = fargs[_I_STOP_DOFS]
-    stop_coef = fargs[_I_STOP_COEF]
+    stop_dofs, stop_coef = fa.stops.dofs, fa.stops.coef
     for st in range(stop_dofs.shape[0]):
         d = 0.0
         for j in range(stop_dofs.shape[1]):
             d += stop_coef[st, j] * u[stop_dofs[st, j]]
-        out_stop[r, st] = d
+        rec.stop_disp[r, st] = d
     return None
 
 
 @njit(cache=_CACHE)
-def coupled_chunk(scheme_id, coefs, t0, dt, k0, k1, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, a, a_prev, fargs,
-                  rargs, tol, f_scale, max_iter, jac_mode, S_inv, piv, bs, have_inv, counters, u_max, u_weight):
+def coupled_chunk(k0, k1, stepping, lin, state, ctl, work, fa, ra):
     """``kernels.run_chunk`` specialised to the coupled force/record functions, as a module-level function so
     numba can cache its compiled code on disk (a loop taking the functions as arguments is recompiled in
     every process)."""
-    return run_chunk(scheme_id, coefs, t0, dt, k0, k1, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, a, a_prev,
-                     coupled_force, fargs, coupled_record, rargs, tol, f_scale, max_iter, jac_mode, S_inv, piv,
-                     bs, have_inv, counters, u_max, u_weight)
+    return run_chunk(k0, k1, stepping, lin, state, ctl, work, coupled_force, fa, coupled_record, ra)

@@ -16,8 +16,9 @@ first ``n_dense`` DOFs ((n_dense, n_dense); it must overwrite every entry, zeros
 ``m/(beta dt^2) + gamma/(beta dt) c + k`` and their coupling to the dense block through ``f`` is resolved by
 the iteration (block-Jacobi Newton: it converges fast when the modal DOFs are much stiffer within one step
 than the contact, as a bridge's modes are at dt <= 1e-3 s; the residual test guarantees the tolerance).
-``fargs`` is a tuple of arrays it owns (parameters and work arrays); returning a non-zero ``status`` aborts
-the run with that code. After every accepted step the loop calls::
+``fargs`` is whatever the force function reads (a NamedTuple of parameters and work arrays, see
+``tbcstudy.core.integrate.coupled``); returning a non-zero ``status`` aborts the run with that code. After
+every accepted step the loop calls::
 
     record(k, t, u, v, a, fargs, rargs)
 
@@ -25,16 +26,22 @@ which may store anything (the force function leaves its last evaluation -- made 
 its work arrays). Both callbacks are numba dispatchers passed as arguments (first-class functions), so the
 loop compiles once per (force, record) pair.
 
-Counters (float64 array, see ``COUNTER_NAMES``) are updated in place; the loop returns a status code
+The loop's own state is named (numba NamedTuples, built by ``tbcstudy.core.integrate.loop``): ``Stepping``
+(scheme and time axis), ``LinearArrays`` (the constant linear part), ``NewtonControl`` (tolerances and limits),
+``State`` (u, v, a, a_prev, advanced in place) and ``Work`` (preallocated work arrays, the step matrix, the
+counters). Counters (float64 array, see ``COUNTER_NAMES``) are updated in place; the loop returns a status code
 (``STATUS_CODES``).
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
-__all__ = ["run_chunk", "COUNTER_NAMES", "STATUS_CODES", "csr_matvec", "lu_factor", "lu_solve"]
+__all__ = ["run_chunk", "COUNTER_NAMES", "STATUS_CODES", "csr_matvec", "lu_factor", "lu_solve", "Stepping",
+           "LinearArrays", "NewtonControl", "State", "Work"]
 
 COUNTER_NAMES = (
     "steps",  # accepted steps so far
@@ -55,6 +62,75 @@ _I_STEPS, _I_ITER, _I_MAXIT, _I_RES, _I_NOCONV, _I_NFEV, _I_NJAC, _I_FAIL = rang
 # vanished raised "ReferenceError: underlying object has vanished" on the first run after a code change
 # (numba issue 9348). So these three compile per process; the leaf kernels they call stay cached.
 _CACHE_FIRST_CLASS = False
+
+
+class Stepping(NamedTuple):
+    """The scheme and the time axis: step k goes from t0 + k dt to t0 + (k + 1) dt."""
+
+    scheme_id: int          # schemes.SCHEME_IDS: 0 Newmark, 1 Zhai
+    c0: float               # Newmark beta, or Zhai psi
+    c1: float               # Newmark gamma, or Zhai phi
+    t0_s: float
+    dt_s: float
+
+
+class LinearArrays(NamedTuple):
+    """``M a + C v + K u`` in the compiled loop's form: diagonal mass, C and K as CSR arrays, and the Newton
+    matrix's constant part: dense ``S0`` on the first n_dense DOFs, the diagonal ``Sd`` on the rest (Newmark)."""
+
+    m: np.ndarray
+    C_indptr: np.ndarray
+    C_indices: np.ndarray
+    C_data: np.ndarray
+    K_indptr: np.ndarray
+    K_indices: np.ndarray
+    K_data: np.ndarray
+    S0: np.ndarray
+    Sd: np.ndarray
+
+
+class NewtonControl(NamedTuple):
+    """Newton tolerance and limits (Newmark) and the divergence test (both schemes), see ``_newmark_step``."""
+
+    tol: float
+    f_scale: float
+    max_iter: int
+    jac_mode: int
+    block_size: int
+    u_max: float
+    u_weight: np.ndarray
+
+
+class State(NamedTuple):
+    """The state advanced in place: u, v, a at the last accepted step and a at the one before."""
+
+    u: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    a_prev: np.ndarray
+
+
+class Work(NamedTuple):
+    """Preallocated work arrays: the factorised step matrix and whether it is valid (``have_inv[0]``), the
+    counters, the force and its Jacobians, and the Newton iterate."""
+
+    S_inv: np.ndarray
+    piv: np.ndarray
+    have_inv: np.ndarray
+    counters: np.ndarray
+    f: np.ndarray
+    Ju: np.ndarray
+    Jv: np.ndarray
+    cv: np.ndarray
+    ku: np.ndarray
+    u1: np.ndarray
+    v1: np.ndarray
+    a1: np.ndarray
+    R: np.ndarray
+    ut: np.ndarray
+    vt: np.ndarray
+    du: np.ndarray
+
 
 
 @njit(cache=True)
@@ -160,9 +236,7 @@ def _all_finite(x):
 
 
 @njit(cache=_CACHE_FIRST_CLASS)
-def _newmark_step(t1, dt, beta, gamma, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, a, a_prev, extrapolate, force, fargs,
-                  tol, f_scale, max_iter, jac_mode, S_inv, piv, bs, have_inv, counters, f, Ju, Jv, cv, ku,
-                  u1, v1, a1, R):
+def _newmark_step(t1, extrapolate, stepping, lin, st, ctl, wk, force, fargs):
     """One implicit Newmark step with Newton iteration on the nonlinear force.
 
     Unknown u_{n+1}; a_{n+1} = (u_{n+1} - u~)/(beta dt^2), v_{n+1} = v~ + gamma dt a_{n+1}.
@@ -171,19 +245,22 @@ def _newmark_step(t1, dt, beta, gamma, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, 
     f_scale (N) is the caller's gross force level (e.g. a static wheel load), so that a net force near zero
     (static equilibrium) is not mistaken for the scale. jac_mode 0: fresh Jacobian every iteration (Newton);
     1: keep the inverse step matrix across steps, refresh when convergence is slow (modified Newton).
-    bs: the step matrix is factorised by diagonal blocks of this size (entries coupling the blocks -- e.g. the
-    couplers between cars -- are left to the iteration, like the modal coupling).
-    Returns (status, iterations, have_inv).
+    block_size: the step matrix is factorised by diagonal blocks of this size (entries coupling the blocks -- e.g.
+    the couplers between cars -- are left to the iteration, like the modal coupling).
+    Returns (status, iterations).
     """
+    beta, gamma, dt = stepping.c0, stepping.c1, stepping.dt_s
+    u, v, a, a_prev = st.u, st.v, st.a, st.a_prev
+    m, S0, Sd = lin.m, lin.S0, lin.Sd
+    f, Ju, Jv, cv, ku, u1, v1, a1, R = wk.f, wk.Ju, wk.Jv, wk.cv, wk.ku, wk.u1, wk.v1, wk.a1, wk.R
+    ut, vt, du, S_inv, piv, counters = wk.ut, wk.vt, wk.du, wk.S_inv, wk.piv, wk.counters
+    tol, jac_mode, bs = ctl.tol, ctl.jac_mode, ctl.block_size
     n = u.shape[0]
     nd = S0.shape[0]
     c_a = 1.0 / (beta * dt * dt)
     c_v = gamma / (beta * dt)
-    # predictors u~, v~ stored in u1/v1 first, then the initial guess a1 = a_n
-    ut = np.empty(n)
-    vt = np.empty(n)
-    du = np.empty(nd)
-    # initial guess of a_{n+1}: a_n, or the linear extrapolation 2 a_n - a_{n-1} (fewer iterations)
+    # predictors u~, v~, then the initial guess of a_{n+1}: a_n, or the linear extrapolation 2 a_n - a_{n-1}
+    # (fewer iterations)
     for i in range(n):
         ut[i] = u[i] + dt * v[i] + dt * dt * (0.5 - beta) * a[i]
         vt[i] = v[i] + dt * (1.0 - gamma) * a[i]
@@ -196,26 +273,27 @@ def _newmark_step(t1, dt, beta, gamma, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, 
         for i in range(n):
             a1[i] = c_a * (u1[i] - ut[i])
             v1[i] = vt[i] + gamma * dt * a1[i]
+        have_inv = wk.have_inv[0] != 0
         want_jac = (jac_mode == 0) or (not have_inv)
         status = force(t1, u1, v1, f, Ju, Jv, want_jac, fargs)
         counters[_I_NFEV] += 1
         if status != 0:
-            return status, it, have_inv
-        csr_matvec(Cp, Ci, Cx, v1, cv)
-        csr_matvec(Kp, Ki, Kx, u1, ku)
-        scale = f_scale
+            return status, it
+        csr_matvec(lin.C_indptr, lin.C_indices, lin.C_data, v1, cv)
+        csr_matvec(lin.K_indptr, lin.K_indices, lin.K_data, u1, ku)
+        scale = ctl.f_scale
         for i in range(n):
             ma = m[i] * a1[i]
             R[i] = f[i] - ma - cv[i] - ku[i]
             scale = max(scale, abs(f[i]), abs(ma), abs(cv[i]), abs(ku[i]))
         res = _inf_norm(R) / scale
         if not np.isfinite(res):
-            return 1, it, have_inv
+            return 1, it
         if res <= tol:
             if res > counters[_I_RES]:
                 counters[_I_RES] = res
             break
-        if it >= max_iter:
+        if it >= ctl.max_iter:
             counters[_I_NOCONV] += 1
             if res > counters[_I_RES]:
                 counters[_I_RES] = res
@@ -230,9 +308,9 @@ def _newmark_step(t1, dt, beta, gamma, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, 
                 for j in range(nd):
                     S_inv[i, j] = S0[i, j] - Ju[i, j] - c_v * Jv[i, j]
             if not block_lu_factor(S_inv, piv, bs):
-                return 1, it, have_inv
+                return 1, it
             counters[_I_NJAC] += 1
-            have_inv = True
+            wk.have_inv[0] = 1
         block_lu_solve(S_inv, piv, R, du, bs)
         for i in range(nd):
             u1[i] += du[i]
@@ -245,84 +323,65 @@ def _newmark_step(t1, dt, beta, gamma, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, 
         v[i] = v1[i]
         a_prev[i] = a[i]
         a[i] = a1[i]
-    return 0, it, have_inv
+    return 0, it
 
 
 @njit(cache=_CACHE_FIRST_CLASS)
-def _zhai_step(t1, dt, psi, phi, m, Cp, Ci, Cx, Kp, Ki, Kx, u, v, a, a_prev, force, fargs, counters,
-               f, Ju, Jv, cv, ku):
-    """One step of Zhai's explicit scheme; (u, v, a, a_prev) are advanced in place."""
+def _zhai_step(t1, psi, phi, dt, lin, st, wk, force, fargs):
+    """One step of Zhai's explicit scheme; the state is advanced in place."""
+    u, v, a, a_prev = st.u, st.v, st.a, st.a_prev
+    f, cv, ku = wk.f, wk.cv, wk.ku
     n = u.shape[0]
     dt2 = dt * dt
     for i in range(n):
         u[i] = u[i] + v[i] * dt + (0.5 + psi) * a[i] * dt2 - psi * a_prev[i] * dt2
         v[i] = v[i] + (1.0 + phi) * a[i] * dt - phi * a_prev[i] * dt
-    status = force(t1, u, v, f, Ju, Jv, False, fargs)
-    counters[_I_NFEV] += 1
+    status = force(t1, u, v, f, wk.Ju, wk.Jv, False, fargs)
+    wk.counters[_I_NFEV] += 1
     if status != 0:
         return status
-    csr_matvec(Cp, Ci, Cx, v, cv)
-    csr_matvec(Kp, Ki, Kx, u, ku)
+    csr_matvec(lin.C_indptr, lin.C_indices, lin.C_data, v, cv)
+    csr_matvec(lin.K_indptr, lin.K_indices, lin.K_data, u, ku)
     for i in range(n):
         a_prev[i] = a[i]
-        a[i] = (f[i] - cv[i] - ku[i]) / m[i]
+        a[i] = (f[i] - cv[i] - ku[i]) / lin.m[i]
     return 0
 
 
 @njit(cache=_CACHE_FIRST_CLASS)
-def run_chunk(scheme_id, coefs, t0, dt, k0, k1, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, a, a_prev,
-              force, fargs, record, rargs, tol, f_scale, max_iter, jac_mode, S_inv, piv_store, bs, have_inv,
-              counters, u_max, u_weight):
+def run_chunk(k0, k1, stepping, lin, st, ctl, wk, force, fargs, record, rargs):
     """Advance steps k0 .. k1-1 (step k goes from t0 + k dt to t0 + (k+1) dt); the state is updated in place.
 
-    scheme_id 0 = Newmark (coefs = beta, gamma), 1 = Zhai (coefs = psi, phi; step 0 uses psi = phi = 0).
-    Returns (status, have_inv); status per STATUS_CODES. Divergence: max_i |u_i| u_weight_i > u_max (the
-    weights turn generalised coordinates, e.g. unit-mass modal ones, into displacements).
+    stepping.scheme_id 0 = Newmark (c0, c1 = beta, gamma), 1 = Zhai (psi, phi; step 0 uses psi = phi = 0).
+    Returns the status (STATUS_CODES). Divergence: max_i |u_i| u_weight_i > u_max (the weights turn generalised
+    coordinates, e.g. unit-mass modal ones, into displacements).
     """
+    u, a = st.u, st.a
+    counters = wk.counters
     n = u.shape[0]
-    nd = S0.shape[0]
-    f = np.empty(n)
-    cv = np.empty(n)
-    ku = np.empty(n)
-    if scheme_id == 0:
-        Ju = np.zeros((nd, nd))
-        Jv = np.zeros((nd, nd))
-    else:
-        Ju = np.zeros((1, 1))
-        Jv = np.zeros((1, 1))
-    u1 = np.empty(n)
-    v1 = np.empty(n)
-    a1 = np.empty(n)
-    R = np.empty(n)
-    piv = piv_store
+    dt = stepping.dt_s
     for k in range(k0, k1):
-        t1 = t0 + (k + 1) * dt
-        if scheme_id == 0:
-            status, it, have_inv = _newmark_step(
-                t1, dt, coefs[0], coefs[1], m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, a, a_prev, k > 0, force, fargs,
-                tol, f_scale, max_iter, jac_mode, S_inv, piv, bs, have_inv, counters, f, Ju, Jv, cv, ku, u1, v1,
-                a1, R)
+        t1 = stepping.t0_s + (k + 1) * dt
+        if stepping.scheme_id == 0:
+            status, it = _newmark_step(t1, k > 0, stepping, lin, st, ctl, wk, force, fargs)
             counters[_I_ITER] += it
             if it > counters[_I_MAXIT]:
                 counters[_I_MAXIT] = it
+        elif k == 0:
+            status = _zhai_step(t1, 0.0, 0.0, dt, lin, st, wk, force, fargs)
         else:
-            if k == 0:
-                status = _zhai_step(t1, dt, 0.0, 0.0, m, Cp, Ci, Cx, Kp, Ki, Kx, u, v, a, a_prev, force,
-                                    fargs, counters, f, Ju, Jv, cv, ku)
-            else:
-                status = _zhai_step(t1, dt, coefs[0], coefs[1], m, Cp, Ci, Cx, Kp, Ki, Kx, u, v, a, a_prev,
-                                    force, fargs, counters, f, Ju, Jv, cv, ku)
+            status = _zhai_step(t1, stepping.c0, stepping.c1, dt, lin, st, wk, force, fargs)
         if status == 0:
             if not (_all_finite(u) and _all_finite(a)):
                 status = 1
             else:
                 for i in range(n):
-                    if abs(u[i]) * u_weight[i] > u_max:
+                    if abs(u[i]) * ctl.u_weight[i] > ctl.u_max:
                         status = 2
                         break
         if status != 0:
             counters[_I_FAIL] = k
-            return (status if status <= 4 else 3), have_inv
+            return status if status <= 4 else 3
         counters[_I_STEPS] += 1
-        record(k + 1, t1, u, v, a, fargs, rargs)
-    return 0, have_inv
+        record(k + 1, t1, u, st.v, a, fargs, rargs)
+    return 0

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
-from .kernels import COUNTER_NAMES, STATUS_CODES, run_chunk
+from .kernels import COUNTER_NAMES, STATUS_CODES, LinearArrays, NewtonControl, State, Stepping, Work, run_chunk
 from .schemes import SCHEME_IDS, Newmark, Zhai
 
 __all__ = ["LinearSystem", "IntegrationResult", "integrate", "initial_acceleration", "no_record"]
@@ -96,7 +96,7 @@ def integrate(scheme: Newmark | Zhai, system: LinearSystem, force, fargs: tuple,
     scheme : Newmark | Zhai
     system : LinearSystem
     force, record : numba dispatchers (protocol in ``tbcstudy.core.integrate.kernels``)
-    fargs, rargs : tuples of arrays passed through to them
+    fargs, rargs : what the two functions read and write (NamedTuples or tuples of arrays), passed through
     u0, v0 : ndarray, shape (n,)
     tol, max_iter : Newton tolerance on the relative residual and iteration cap (implicit schemes)
     force_scale : N, gross force level the residual is measured against (at least; e.g. a static wheel load)
@@ -105,8 +105,9 @@ def integrate(scheme: Newmark | Zhai, system: LinearSystem, force, fargs: tuple,
     progress : called with the fraction done between chunks of ``chunk`` steps
     block_size : Newmark only: factorise the dense block's step matrix by diagonal blocks of this size (default
         one block); the coupling between blocks is then resolved by the iteration
-    chunk_fn : a compiled ``run_chunk`` specialised to (force, record) without the two function arguments
-        (e.g. ``coupled.coupled_chunk``; cacheable on disk); default: ``run_chunk`` with them
+    chunk_fn : a compiled ``run_chunk`` specialised to (force, record), called as
+        ``chunk_fn(k0, k1, stepping, lin, state, ctl, work, fargs, rargs)`` (e.g. ``coupled.coupled_chunk``;
+        cacheable on disk); default: ``run_chunk`` with the two functions as arguments
     n_dense : Newmark only: the Newton matrix is dense on the first ``n_dense`` DOFs (default all) and the
         constant diagonal on the rest, whose C and K must then be diagonal (see ``kernels``)
 
@@ -153,22 +154,23 @@ def integrate(scheme: Newmark | Zhai, system: LinearSystem, force, fargs: tuple,
     bs = max(1, S_inv.shape[0]) if block_size is None else int(block_size)
     if sid == 0 and S_inv.shape[0] % bs:
         raise ValueError(f"integrate: block_size = {bs} does not divide the dense block ({S_inv.shape[0]} DOFs)")
-    have_inv = False
+    n_j = nd if sid == 0 else 1
+    stepping = Stepping(sid, float(coefs[0]), float(coefs[1]), float(t0), float(dt))
+    lin = LinearArrays(system.m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd)
+    ctl = NewtonControl(float(tol), float(force_scale), int(max_iter), int(jac_mode), bs, float(u_max), w_u)
+    state = State(u, v, a, a_prev)
+    work = Work(S_inv, piv, np.zeros(1, dtype=np.int64), counters, np.empty(n), np.zeros((n_j, n_j)),
+                np.zeros((n_j, n_j)), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
+                np.empty(n), np.empty(n), np.empty(max(nd, 1)))
     status = 0
     wall0 = time.perf_counter()
     k = 0
     while k < n_steps:
         k1 = min(n_steps, k + chunk)
         if chunk_fn is None:
-            status, have_inv = run_chunk(sid, coefs, float(t0), float(dt), k, k1, system.m, Cp, Ci, Cx, Kp, Ki,
-                                         Kx, S0, Sd, u, v, a, a_prev, force, fargs, record, rargs, float(tol),
-                                         float(force_scale), int(max_iter), int(jac_mode), S_inv, piv, bs, have_inv,
-                                         counters, float(u_max), w_u)
+            status = run_chunk(k, k1, stepping, lin, state, ctl, work, force, fargs, record, rargs)
         else:
-            status, have_inv = chunk_fn(sid, coefs, float(t0), float(dt), k, k1, system.m, Cp, Ci, Cx, Kp, Ki,
-                                        Kx, S0, Sd, u, v, a, a_prev, fargs, rargs, float(tol),
-                                        float(force_scale), int(max_iter), int(jac_mode), S_inv, piv, bs, have_inv,
-                                        counters, float(u_max), w_u)
+            status = chunk_fn(k, k1, stepping, lin, state, ctl, work, fargs, rargs)
         k = k1
         if progress is not None:
             progress(k / n_steps)
