@@ -40,10 +40,12 @@ from tbcstudy.core.integrate.coupled import (
     LC_MAXIT,
     LC_MODE,
     LC_NOCONV,
+    LC_PREDICT,
     LOCAL_DYNAMIC,
     LOCAL_MAX_ITERATIONS,
     LOCAL_STATIC,
     MECHANISMS,
+    N_REL,
     CoupledArgs,
     Derailment,
     ForceWork,
@@ -294,10 +296,11 @@ def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple[LocalTrac
                                   np.ascontiguousarray(lt.direction, dtype=np.int64), float(lt.x0_m),
                                   float(lt.bay_m), float(modes.track_x_m[0]), float(modes.track_x_m[1]), coef)
     n_l = arrays.direction.size
-    ctl = np.zeros(4, dtype=np.int64)
+    ctl = np.zeros(5, dtype=np.int64)
     ctl[LC_MAXIT] = LOCAL_MAX_ITERATIONS
     work = LocalTrackWork(np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 2, n_l)),
-                          np.zeros((n_wheels, 2, 4)), np.zeros((n_wheels, 2)), np.zeros((n_wheels, 2, 2)), ctl)
+                          np.zeros((n_wheels, 2, 4)), np.zeros((n_wheels, 2)), np.zeros((n_wheels, 2, 2)), ctl,
+                          np.zeros((n_wheels, N_REL)))
     return arrays, work
 
 
@@ -363,7 +366,7 @@ def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
         irregularity=IrregularityTable(np.ascontiguousarray(itab, dtype=float), float(ix0), float(idx_)),
         ground=GroundMotion(ag, 0.0, float(dt)),
         contact=contact, kin=allocate_kinematics(n_ws), out=allocate_outputs(n_ws),
-        work=ForceWork(np.zeros(nw), np.zeros(3), np.zeros((nw, 3, n_m)), np.full(1, np.nan)),
+        work=ForceWork(np.zeros(nw), np.zeros(3), np.zeros((nw, 3, n_m)), np.full(1, np.nan), np.zeros((nw, N_REL))),
         local=local, local_work=local_work,
         stops=StopArrays(stops.dofs, stops.coef, stops.prm, np.zeros((stops.n_stops, 3))),
         derailment=Derailment(np.zeros(5), np.zeros(nw), float(prm[P_THR]), float(prm[P_CREST]),
@@ -665,6 +668,7 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
     loc_ctl[LC_MODE] = LOCAL_STATIC            # the local track modes are quasi-static until the first step
     loc_ctl[LC_ITER] = 0
     loc_ctl[LC_NOCONV] = 0
+    loc_ctl[LC_PREDICT] = 0                    # no previous evaluation to predict the rail force from
     lw.force[:] = 0.0                          # the rail-force iterate
     # a system may be reused: clear the derailment latch of an earlier run (coupled.EVENT)
     system.fargs.derailment.event[:] = 0.0
@@ -689,6 +693,7 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
     a0 = (f0 - system.linear.C @ v0 - system.linear.K @ u0) / system.linear.m
     coupled_record(0, 0.0, u0, v0, a0, system.fargs, rargs)      # also commits the static local track state
     loc_ctl[LC_MODE] = LOCAL_DYNAMIC
+    loc_ctl[LC_PREDICT] = 0                    # the static solve's condensed Jacobian held the lateral track
     system.fargs.work.row_t[0] = np.nan                               # predictors from the committed state
     res = integrate(scheme, system.linear, coupled_force, system.fargs, u0, v0, dt=dt, n_steps=n_steps,
                     record=coupled_record, rargs=rargs, tol=s.solver.tolerance, max_iter=s.solver.max_iterations,

@@ -121,8 +121,9 @@ class LocalTrackArrays(NamedTuple):
 
 class LocalTrackWork(NamedTuple):
     """Committed and trial local states (n_w, 3, n_l), shapes under each wheel (n_w, 2, n_l), the affine rail-head
-    response (n_w, 2, 4), the rail-force iterate (n_w, 2), the modal rail motion (n_w, 2, 2) and the control
-    integers ``ctl`` (LC_*)."""
+    response (n_w, 2, 4), the rail-force iterate (n_w, 2), the modal rail motion (n_w, 2, 2), the control
+    integers ``ctl`` (LC_*) and the wheel-rail relative coordinates of the last evaluation (n_w, N_REL) the
+    rail-force predictor starts from (``_predict_rail_force``)."""
 
     state: np.ndarray
     trial: np.ndarray
@@ -131,6 +132,7 @@ class LocalTrackWork(NamedTuple):
     force: np.ndarray
     base: np.ndarray
     ctl: np.ndarray
+    rel_prev: np.ndarray
 
 
 class StopArrays(NamedTuple):
@@ -150,6 +152,7 @@ class ForceWork(NamedTuple):
     ag_now: np.ndarray
     phirow: np.ndarray
     row_t: np.ndarray
+    rel: np.ndarray
 
 
 class Derailment(NamedTuple):
@@ -220,11 +223,16 @@ STATUS_DERAILED = 4
 # cache would silently run old contact code; compile per process (about 10 s) until those modules settle
 _CACHE = False
 # local track: LocalTrackWork.ctl entries (mode, inner contact evaluations, force evaluations whose inner
-# iteration hit the cap, the cap), the modes, and the tolerance on the rail-head displacement mismatch
-LC_MODE, LC_ITER, LC_NOCONV, LC_MAXIT = range(4)
+# iteration hit the cap, the cap, whether rel_prev and the condensed Jacobian hold a previous evaluation), the
+# modes, and the tolerance on the rail-head displacement mismatch
+LC_MODE, LC_ITER, LC_NOCONV, LC_MAXIT, LC_PREDICT = range(5)
+# the wheel-rail relative coordinates the contact depends on (Jacobian columns 0-7 and 9, with the rail's
+# motion taken off the wheelset's: kernel docstring, "Rail derivatives")
+N_REL = 9
+_REL_COLS = (0, 1, 2, 3, 4, 5, 6, 7, 9)
 LOCAL_STATIC, LOCAL_DYNAMIC = 0, 1
 LOCAL_MAX_ITERATIONS = 30
-LOCAL_TOL_M = 1.0e-12       # 1e-12 m of rail head times the 1.5e9 N/m Hertz stiffness = 1.5e-3 N
+LOCAL_TOL_M = 1.0e-11       # 1e-11 m of rail head times the 1.5e9 N/m Hertz stiffness = 0.015 N
 LOCAL_MIN_DET = 0.1         # below this determinant of I + A the Newton step on the rail force is not taken
 
 
@@ -500,6 +508,44 @@ def _rails_under_wheels(t, u, v, fa):
 
 
 @njit(cache=_CACHE)
+def _relative_coordinates(kin, loc_base, loc_lin, rel):
+    """Per wheel, the coordinates its contact forces depend on, with the rail-head motion at zero rail force
+    (the structure's, the local track's free motion and the irregularity) taken off the wheelset's."""
+    for i in range(rel.shape[0]):
+        k = i // 2
+        ey = loc_base[i, 0, 0] + loc_lin[i, 0, 0] + kin.irr[i, 0]
+        ez = loc_base[i, 0, 1] + loc_lin[i, 1, 0] + kin.irr[i, 1]
+        ey_rate = loc_base[i, 1, 0] + loc_lin[i, 0, 1]
+        ez_rate = loc_base[i, 1, 1] + loc_lin[i, 1, 1] + kin.irr_rate[i, 1]
+        rel[i, 0] = kin.q[k, 0] - ey
+        rel[i, 1] = kin.q[k, 1] - ez
+        rel[i, 2] = kin.q[k, 2]
+        rel[i, 3] = kin.q[k, 3]
+        rel[i, 4] = kin.qd[k, 0] - ey_rate
+        rel[i, 5] = kin.qd[k, 1] - ez_rate
+        rel[i, 6] = kin.qd[k, 2]
+        rel[i, 7] = kin.qd[k, 3]
+        rel[i, 8] = kin.qd[k, 4]
+
+
+@njit(cache=_CACHE)
+def _predict_rail_force(jac_wheel, rel, rel_prev, loc_force):
+    """Move each wheel's rail-force iterate along the last evaluation's condensed Jacobian (``_local_condense``:
+    the wheel force with the local track eliminated, so its derivative is that of the converged rail force)
+    by the change of the relative coordinates since then: the inner iteration then starts within second-order
+    terms of its solution and usually needs one contact evaluation instead of two or three."""
+    for i in range(rel.shape[0]):
+        d0 = 0.0
+        d1 = 0.0
+        for c in range(N_REL):
+            dr = rel[i, c] - rel_prev[i, c]
+            d0 += jac_wheel[i, 1, _REL_COLS[c]] * dr
+            d1 += jac_wheel[i, 2, _REL_COLS[c]] * dr
+        loc_force[i, 0] -= d0            # the rail force is minus the wheel force
+        loc_force[i, 1] -= d1
+
+
+@njit(cache=_CACHE)
 def _contact_with_local_track(fa):
     """Step 3 with the local track: the rail force of every wheel consistent with its local track (module
     docstring, "Local track"); returns 1 on a NaN mismatch, else 0."""
@@ -513,6 +559,10 @@ def _contact_with_local_track(fa):
         for c in range(2):
             loc_base[i, 0, c] = kin.rail_disp[i, c]
             loc_base[i, 1, c] = kin.rail_vel[i, c]
+    rel = fa.work.rel
+    _relative_coordinates(kin, loc_base, loc_lin, rel)
+    if loc_ctl[LC_PREDICT] != 0:
+        _predict_rail_force(jac_wheel, rel, lw.rel_prev, loc_force)
     it = 0
     while True:
         for i in range(n_w):
@@ -537,6 +587,8 @@ def _contact_with_local_track(fa):
         for i in range(n_w):
             _local_update(jac_wheel, wheel_gen, loc_lin, loc_force, i)
     loc_ctl[LC_ITER] += it
+    lw.rel_prev[:] = rel
+    loc_ctl[LC_PREDICT] = 1
     for i in range(n_w):
         _local_trial(lw.phi, lt.direction, lt.coef, lw.state, lw.trial, i, static, -wheel_gen[i, 1],
                      -wheel_gen[i, 2])
