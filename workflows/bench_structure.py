@@ -4,7 +4,9 @@ Prints one line per quantity, ``name: value unit``:
 dof_count, assembly_time (mesh + sparse assembly), modal_reduction_time, n_modes (below the cut-off),
 structural_step_us (amortised cost of one structural step as the coupled solver uses it: 32 running points
 on the rails (4 cars x 4 axles x 2 rails), interpolation of rail displacement and velocity, scatter of the
-point forces, modal Newmark update; numba loop), and the parts of it. ``--residual`` also builds the
+point forces, modal Newmark update; numba loop), and the parts of it; moving_load_step_us (one step of the
+moving-load analysis, ``train.model = "moving_loads"``: HSLM-A1 at 300 km/h over the same bridge, the whole run
+after a first one that compiles, divided by its steps). ``--residual`` also builds the
 residual-flexibility (static correction) tables and times their per-step lookup for the 16 wheelsets.
 
     python workflows/bench_structure.py [--smoke] [--residual]
@@ -29,6 +31,20 @@ def _scenario():
     if cfg.exists():
         return load_scenario(cfg, **{"earthquake.model": "none"})
     return load_scenario({"earthquake": {"model": "none"}})
+
+
+def _moving_load_step(s, *, smoke: bool) -> None:
+    import tbcstudy.core.structure as S
+
+    ml = s.replace(**{"train.model": "moving_loads", "train.hslm": "A1", "train.speed_kmh": 300.0,
+                      **({"solver.dt_s": 1e-3} if smoke else {})})
+    S.simulate_moving_loads(ml)                                  # compiles; the structure and modes are cached
+    t0 = time.perf_counter()
+    r = S.simulate_moving_loads(ml)
+    wall = time.perf_counter() - t0
+    steps = r["bridge_displacement"].shape[0] - 1
+    print(f"moving_load_steps: {steps} 1")
+    print(f"moving_load_step_us: {wall / steps * 1e6:.2f} us")
 
 
 def main(argv=None) -> int:
@@ -88,6 +104,7 @@ def main(argv=None) -> int:
         for _ in range(reps):
             fn()
         print(f"{name}: {(time.perf_counter() - t0) / reps * 1e6:.2f} us")
+    _moving_load_step(s, smoke=args.smoke)
     if args.residual:
         t0 = time.perf_counter()
         G = S.residual_flexibility(st, m)
