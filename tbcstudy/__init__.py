@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import importlib
 
-__version__ = "0.3.0"
+from tbcstudy._version import __version__
 
 # public name -> "module:attribute"
 _LAZY = {

@@ -54,6 +54,7 @@ from tbcstudy.core.integrate.coupled import (
 )
 from tbcstudy.core.integrate.loop import LinearSystem, integrate
 from tbcstudy.core.integrate.schemes import scheme_from_name
+from tbcstudy.core.response import Response, RunStatus
 from tbcstudy.core.structure.local_track import LocalTrack
 
 __all__ = ["RailModes", "rail_modes", "simply_supported_rail_modes", "CoupledSystem", "build_system",
@@ -479,42 +480,7 @@ def static_state(system: CoupledSystem, *, tol: float = 1e-10, max_iter: int = 6
 # One run
 
 
-@dataclass(frozen=True)
-class Response:
-    """The result of one run: named arrays (INTERFACE.md "One run"), a status and the solver counters.
-
-    Shapes: ``time`` (n_t,); wheel variables (n_t, n_wheel) with wheel = 2 * wheelset + side (0 left, 1 right)
-    and coordinates ``wheel_vehicle``, ``wheel_wheelset`` (within its car, 1..4), ``wheel_side``;
-    ``carbody_acceleration`` / ``carbody_displacement`` (n_t, n_vehicle, 2 = lateral, vertical);
-    ``bridge_displacement`` / ``bridge_acceleration`` (n_t, n_span, 2); ``ground_acceleration`` (n_t, 3).
-    Accelerations are absolute, displacements relative to the ground. ``summary`` holds per-wheel indices
-    (first LWRRD threshold crossing, exceedances of the standard's limits, peaks) and the derailment event
-    (``derailed``, ``derailment_wheel``, ``derailment_time_s``, ``derailment_mechanism`` "flange_climb" or
-    "lift_off", ...). A derailed run (status "derailed") ends at the event; its arrays keep the planned time
-    axis, NaN (contact state -1) where nothing was computed, with the derailed wheel's LWRRD censored at the
-    threshold and ``derailed`` (time,) 1 from the event on.
-    """
-
-    time: np.ndarray
-    variables: dict
-    wheel_vehicle: np.ndarray
-    wheel_wheelset: np.ndarray
-    wheel_side: np.ndarray
-    vehicles: tuple
-    status: str
-    counters: dict
-    wall_time_s: float
-    summary: dict = field(default_factory=dict)
-    model: str = "multibody"
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.variables[name]
-
-    def __getattr__(self, name: str):
-        variables = object.__getattribute__(self, "variables")
-        if name in variables:
-            return variables[name]
-        raise AttributeError(name)
+# Response (the result of one run, shared with the moving-load path) lives in tbcstudy.core.response
 
 
 def _summary(t, v, *, standard: str, lwrrd_threshold_m: float, reduced_threshold_m: float,
@@ -673,7 +639,7 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
     if not np.isfinite(sinfo.get("static_residual", np.nan)) or sinfo.get("static_residual", 1.0) > 1e-6:
         if raise_on_failure:
             raise FloatingPointError(f"no static equilibrium at t = 0: {sinfo}")
-        return _failed(s, system, "static_equilibrium_failed", sinfo, time.perf_counter() - wall0)
+        return _failed(s, system, RunStatus.STATIC_EQUILIBRIUM_FAILED, sinfo, time.perf_counter() - wall0)
     v0 = initial_velocity(system, u0)
     scheme = scheme_from_name(s.solver.scheme)
     # the initial record: the force function evaluated at the initial state

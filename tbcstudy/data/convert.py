@@ -15,11 +15,28 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from tbcstudy._version import __version__
+from tbcstudy.core.constants import COMPONENTS, DIRECTIONS
 from tbcstudy.data import schema
-from tbcstudy.data.runs import run_attributes
 
-DIRECTIONS = ("lateral", "vertical")
-COMPONENTS = ("longitudinal", "lateral", "vertical")
+
+def run_attributes(scenario, *, status: str, wall_time_s: float, counters: dict | None = None) -> dict:
+    """Attributes every run carries: the scenario as TOML text, its hash, package version, wall time, status."""
+    attrs = {
+        "title": "tbcstudy run",
+        "Conventions": "CF-1.10",
+        "scenario": scenario.to_toml(),
+        "scenario_hash": scenario.content_hash(),
+        "scenario_source": str(scenario.source),
+        "package_version": __version__,
+        "wall_time_s": float(wall_time_s),
+        "status": status,
+    }
+    for k, v in (counters or {}).items():
+        attrs[k] = v if isinstance(v, str | int | float) else str(v)
+    return attrs
+
+
 def _attr_value(v):
     if isinstance(v, (bool, np.bool_)):
         return int(v)
@@ -30,8 +47,6 @@ def _attr_value(v):
 
 def response_to_dataset(response, scenario=None) -> xr.Dataset:
     """The Dataset of one run (see the module docstring)."""
-    import tbcstudy
-
     t = np.asarray(response.time, dtype=float)
     tu, tl = schema.COORDS["time"]
     coords: dict = {"time": ("time", t, {"units": tu, "long_name": tl})}
@@ -96,9 +111,11 @@ def response_to_dataset(response, scenario=None) -> xr.Dataset:
         ds.attrs.update(run_attributes(scenario, status=str(response.status),
                                        wall_time_s=float(response.wall_time_s), counters=counters))
     else:
-        ds.attrs.update({"package_version": tbcstudy.__version__, "status": str(response.status),
+        ds.attrs.update({"package_version": __version__, "status": str(response.status),
                          "wall_time_s": float(response.wall_time_s), **counters})
     ds.attrs.update(attrs)
+    if getattr(response, "reason", ""):
+        ds.attrs["reason"] = str(response.reason)
     ds.attrs["frames"] = ("displacements relative to the ground; accelerations absolute (relative + ground); "
                           "x forward, y left, z up")
     ds.attrs["Conventions"] = "CF-1.10"

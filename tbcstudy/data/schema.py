@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from tbcstudy.core.response import STORE_CODES, RunStatus
+from tbcstudy.core.response import is_finished as _is_finished
+
 
 @dataclass(frozen=True)
 class VariableSpec:
@@ -30,9 +33,10 @@ class VariableSpec:
 
 
 CONTACT_STATES = {0: "tread", 1: "flange", 2: "detached", 3: "climbing", 4: "derailed"}
-RUN_STATUS = {0: "missing", 1: "ok", 2: "failed"}
+# a study store's int8 run status (flag_values -> flag_meanings), from the one status vocabulary of the core
+RUN_STATUS = {code: str(status) for status, code in STORE_CODES.items()}
 # run status strings of a finished run: a derailment is a result (the run ended at the event), not a failure
-FINISHED_STATUSES = ("ok", "derailed")
+FINISHED_STATUSES = tuple(str(s) for s in RunStatus if s.finished)
 LWRRD_CENSORING = ("censored after a derailment: from the event on the derailed wheel's value is the derailment "
                    "threshold (indices.lwrrd_threshold_m; the true value is at least that), values the run did not "
                    "compute after the event are NaN; P(derailment) comes from the event (variable derailed, "
@@ -205,4 +209,4 @@ def inverse_units(units: str) -> str:
 
 def is_finished(status: str) -> bool:
     """True for the status of a run that finished (ok, or derailed: a result), False for a failure."""
-    return str(status) in FINISHED_STATUSES
+    return _is_finished(status)

@@ -57,12 +57,12 @@ def run_key(scenario: Any, seed: int, *, version: str | None = None, simulator: 
 
     scenario : a Scenario (anything with ``to_dict()``) or its canonical mapping.
     seed : int, the per-run seed drawn from the study's SeedSequence.
-    version : package version; default ``tbcstudy.__version__``.
+    version : package version; default ``tbcstudy._version.__version__``.
     simulator : the simulator spec and options (a mapping); part of the key so that a stand-in's results are
         never mistaken for the real simulator's.
     """
     if version is None:
-        from tbcstudy import __version__ as version
+        from tbcstudy._version import __version__ as version
     return sha256_hex({"scenario": scenario, "version": version, "seed": int(seed), "simulator": simulator})
 
 

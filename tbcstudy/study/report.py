@@ -145,7 +145,7 @@ def _design_text(ds) -> str:
 def provenance(tree) -> dict:
     """What was run, with which version, study and scenario, and how it went: run counts by status and every
     failed run with its reason and the run's intensity. No dates or wall times (they live in the store)."""
-    from tbcstudy import __version__
+    from tbcstudy._version import __version__
 
     a = dict(tree.attrs)
     out = {"title": str(a.get("title", "tbcstudy study")), "store_version": str(a.get("tbcstudy_version", "?")),

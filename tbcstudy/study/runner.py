@@ -134,7 +134,8 @@ def execute_run(task: RunTask) -> dict[str, Any]:
         except ValueError as exc:
             status_text = f"output does not fit the store: {exc}" if is_finished(status_text) else status_text
         if not is_finished(status_text):
-            reason = status_text
+            # a failed run's status and, for status "failed", what failed (data.convert's "reason" attribute)
+            reason = ": ".join(x for x in (status_text, str(result.attrs.get("reason", ""))) if x)
     except Exception as exc:  # noqa: BLE001 -- any failure of one run is recorded, the study goes on
         reason = f"{type(exc).__name__}: {exc}"
         if not np.isfinite(sim_s):

@@ -36,9 +36,11 @@ import numpy as np
 import xarray as xr
 import zarr
 
+from tbcstudy.core.response import STORE_CODES, RunStatus
 from tbcstudy.data.schema import RUN_STATUS, complete_attrs
 
-STATUS_MISSING, STATUS_OK, STATUS_FAILED = 0, 1, 2
+# the store's int8 codes of the core's run statuses (tbcstudy.core.response.STORE_CODES)
+STATUS_MISSING, STATUS_OK, STATUS_FAILED = (STORE_CODES[s] for s in (RunStatus.MISSING, RunStatus.OK, RunStatus.FAILED))
 FLAG_VALUES = np.array(sorted(RUN_STATUS), dtype=np.int8)
 FLAG_MEANINGS = " ".join(RUN_STATUS[k] for k in sorted(RUN_STATUS))
 RUN_VARIABLES = ("status", "reason", "run_seconds", "attempts")  # written by each run's task
@@ -138,7 +140,7 @@ def check_store(url: str, study, designs: Mapping[str, Any] | None = None,
 
 
 def _version() -> str:
-    from tbcstudy import __version__
+    from tbcstudy._version import __version__
 
     return __version__
 

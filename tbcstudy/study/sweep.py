@@ -638,7 +638,7 @@ def run_table(store, *, storage_options: Mapping | None = None):
     from tbcstudy.study.analysis import response_names
 
     tree = store if hasattr(store, "children") else st.open_store(store, storage_options=storage_options)
-    meanings = {st.STATUS_MISSING: "missing", st.STATUS_OK: "ok", st.STATUS_FAILED: "failed"}
+    meanings = st.RUN_STATUS          # int8 code -> "missing" | "ok" | "failed"
     frames, units = [], {}
     for method in [m for m in ("sweep", "pem", "mc") if m in tree.children]:
         ds = tree[method].to_dataset()

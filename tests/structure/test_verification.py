@@ -64,7 +64,7 @@ def test_midspan_deflection_matches_fryba_series_within_2_percent_of_static():
         v = alpha * 2 * f1 * L
         s = beam_scenario(E_scale=scale, speed_kmh=v * 3.6, loads_kN=(P / 1e3,), dt=1e-3)
         out = S.simulate_moving_loads(s, rigid_bearings=True)
-        t = out["time"]
+        t = out.time
         d = out["bridge_displacement"][:, 0, 1]
         ref = -fryba_midspan(alpha, t * v / L, E_mod, P)
         err = np.max(np.abs(d - ref)) / static
@@ -79,7 +79,7 @@ def test_fryba_series_reproduces_alpha_half_closed_form():
 
 
 def _free_amplitude(out, t_leave):
-    t = out["time"]
+    t = out.time
     d = out["bridge_displacement"][:, 0, 1]
     return np.max(np.abs(d[t > t_leave]))
 

@@ -34,6 +34,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from tbcstudy.core.response import KERNEL_CODES
+
 __all__ = ["run_chunk", "COUNTER_NAMES", "STATUS_CODES", "csr_matvec", "lu_factor", "lu_solve"]
 
 COUNTER_NAMES = (
@@ -47,7 +49,8 @@ COUNTER_NAMES = (
     "failed_step",  # index of the step where the run stopped, -1 if none
 )
 # 4: the force function reported a derailment (a result, not a failure: tbcstudy.core.integrate.coupled)
-STATUS_CODES = {0: "ok", 1: "nan", 2: "diverged", 3: "force_failure", 4: "derailed"}
+# (the codes' meanings are the run statuses of tbcstudy.core.response, shared by every layer)
+STATUS_CODES = KERNEL_CODES
 _I_STEPS, _I_ITER, _I_MAXIT, _I_RES, _I_NOCONV, _I_NFEV, _I_NJAC, _I_FAIL = range(8)
 # The step functions and the loop take the caller's force and record functions as first-class arguments. Numba's
 # disk cache keys such a compilation by the dispatcher's address, which differs between processes: every process

@@ -5,7 +5,7 @@ Public verbs:
 
 * ``build_structure(scenario) -> Structure`` (sparse K, M, C; DOF maps; mesh)
 * ``bridge_modes(scenario, n=10) -> (frequencies_hz, descriptions)``
-* ``simulate_moving_loads(scenario) -> dict`` of numpy arrays
+* ``simulate_moving_loads(scenario) -> Response`` (``tbcstudy.core.response``; through ``core.integrate``)
 * ``modal_model(structure, cutoff_hz=DEFAULT_CUTOFF_HZ) -> ModalModel`` with ``interpolate`` / ``scatter`` /
   ``point_rows`` / ``residual_flexibility`` / ``newmark_step`` for the coupled solver
 * ``influence_matrix(structure)``, ``effective_load``, ``absolute_motion`` (eq. 26-27)

@@ -1,4 +1,5 @@
-"""The reduced (modal) track-bridge model used by the coupled solver and the moving-load analysis.
+"""The reduced (modal) track-bridge model used by the coupled solver and the moving-load analysis (both step it with
+``tbcstudy.core.integrate``; the moving-load force model is ``tbcstudy.core.structure.moving_load``).
 
 Why modal: a full sparse solve of the ~10^4-DOF track-bridge FE model every 1e-4 s step costs milliseconds;
 the modal model costs O(n_modes) per step plus O(n_points * 12 * n_modes) for the moving contact points.
@@ -268,70 +269,6 @@ def newmark_step(coef, f_next, q, qd, qdd):
         qd[m] = qd[m] + a6 * qdd[m] + a7 * qddn
         qdd[m] = qddn
         q[m] = qn
-
-
-@nb.njit(cache=True)
-def _moving_forces_loop(x0s, lns, phis, eys, ezs, rail_line, offsets, loads, v, dt, nt, coef, gamma_g, ag,
-                        mid, acc_mask, disp, acc):
-    nm = coef.shape[1]
-    na = offsets.shape[0]
-    x = np.zeros(2 * na)
-    rail = np.zeros(2 * na, dtype=np.int64)
-    zoff = np.zeros(2 * na)
-    F = np.zeros((2 * na, 3))
-    for a in range(na):
-        rail[2 * a + 1] = 1
-        F[2 * a, 1] = -0.5 * loads[a]
-        F[2 * a + 1, 1] = -0.5 * loads[a]
-    q = np.zeros(nm)
-    qd = np.zeros(nm)
-    qdd = np.zeros(nm)
-    f = np.zeros(nm)
-    has_g = ag.shape[0] > 0
-    for n in range(nt):
-        t = n * dt
-        for a in range(na):
-            x[2 * a] = v * t - offsets[a]
-            x[2 * a + 1] = v * t - offsets[a]
-        scatter_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, F, f)
-        if has_g:
-            for m in range(nm):
-                f[m] -= gamma_g[m, 0] * ag[n, 0] + gamma_g[m, 1] * ag[n, 1] + gamma_g[m, 2] * ag[n, 2]
-        if n == 0:
-            # start from rest with the initial force in equilibrium of accelerations (q = 0)
-            for m in range(nm):
-                qdd[m] = f[m]
-        else:
-            newmark_step(coef, f, q, qd, qdd)
-        for sp in range(mid.shape[0]):
-            for c in range(2):
-                sd = 0.0
-                sa = 0.0
-                for m in range(nm):
-                    sd += mid[sp, c, m] * q[m]
-                    sa += mid[sp, c, m] * qdd[m] * acc_mask[m]
-                disp[n, sp, c] = sd
-                acc[n, sp, c] = sa
-            if has_g:
-                acc[n, sp, 0] += ag[n, 1]
-                acc[n, sp, 1] += ag[n, 2]
-
-
-def run_moving_forces(model: ModalModel, offsets, loads, v, dt, nt, *, ground_acceleration=None,
-                      acceleration_cutoff_hz=None):
-    """Midspan (nt, n_span, 2) displacement and acceleration under axle forces moving at v (m/s)."""
-    coef = newmark_coefficients(model.omega, model.zeta, dt)
-    ag = np.zeros((0, 3)) if ground_acceleration is None else np.ascontiguousarray(ground_acceleration)
-    n_span = model.mid_rows.shape[0]
-    disp = np.zeros((nt, n_span, 2))
-    acc = np.zeros((nt, n_span, 2))
-    mask = np.ones(model.n_modes)
-    if acceleration_cutoff_hz is not None:
-        mask = (model.frequencies_hz <= acceleration_cutoff_hz).astype(float)
-    _moving_forces_loop(*kernel_args(model), np.asarray(offsets, float), np.asarray(loads, float), float(v),
-                        float(dt), int(nt), coef, np.ascontiguousarray(model.gamma), ag,
-                        np.ascontiguousarray(model.mid_rows), mask, disp, acc)
-    return disp, acc
 
 
 # ---------------------------------------------------------------------------------------------------------
