@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from tbcstudy.core.constants import COMPONENTS
 from tbcstudy.core.excitation import ground_motion as _gm
 from tbcstudy.core.excitation import irregularity as _irr
 from tbcstudy.data import schema
@@ -73,7 +74,7 @@ def motion_dataset(motion: _gm.GroundMotion) -> xr.Dataset:
          "velocity": _var("velocity", motion.velocity),
          "displacement": _var("displacement", motion.displacement)},
         coords={"time": _coord("time", motion.t_s),
-                "component": ("component", np.array(_gm.COMPONENTS, dtype=object),
+                "component": ("component", np.array(COMPONENTS, dtype=object),
                               {"long_name": "ground motion component"})},
         attrs=attrs)
 

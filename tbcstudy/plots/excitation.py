@@ -7,9 +7,8 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from tbcstudy.core.constants import G_M_PER_S2
 from tbcstudy.data import schema
-
-G_M_PER_S2 = 9.80665
 
 
 def _ax(ax, figsize=(7, 3)):

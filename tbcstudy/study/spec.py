@@ -61,11 +61,12 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from tbcstudy.core.constants import COMPONENTS
 from tbcstudy.study.keys import canonical_json, plain, sha256_hex
 
 DEFAULT_SIMULATOR = "tbcstudy.api:simulate"
 PGA_KEY = "earthquake.pga_g"
-PGA_COMPONENTS = ("longitudinal", "lateral", "vertical")
+PGA_COMPONENTS = COMPONENTS            # the three components of earthquake.pga_g
 
 DISTRIBUTIONS = {
     "truncated_gutenberg_richter": {"m0": 6.0, "mu": 9.0, "b": 1.0},

@@ -21,10 +21,10 @@ import time
 import numpy as np
 import xarray as xr
 
+from tbcstudy.core.constants import DIRECTIONS
+from tbcstudy.core.constants import G_M_PER_S2 as G
 from tbcstudy.data import schema
 
-G = 9.80665
-DIRECTIONS = ("lateral", "vertical")
 SIDES = ("left", "right")
 WHEELSETS_PER_CAR = 4
 STATIC_WHEEL_LOAD_N = 7.0e4

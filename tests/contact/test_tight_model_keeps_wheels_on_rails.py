@@ -4,6 +4,7 @@ post-step forces of eq. 48-50 are in equilibrium with the vehicle's inertia (exa
 import numpy as np
 import pytest
 
+from tbcstudy.core.constants import G_M_PER_S2
 from tbcstudy.core.contact.geometry import wheel_rail_geometry
 from tbcstudy.core.contact.tight import tight_constraint, tight_reaction_forces, tight_wheel_forces
 
@@ -75,5 +76,5 @@ def test_reaction_recovery_from_wheelset_equation_of_motion():
     r = tight_reaction_forces(acc, susp, wheelset_mass_kg=m, wheelset_roll_inertia_kg_m2=jx, b0_m=b0)
     fy, fz = r[0, :, 0].sum(), r[0, :, 1].sum()
     assert fy + susp[0, 0] == pytest.approx(m * acc[0, 0])
-    assert fz + susp[0, 1] - m * 9.81 == pytest.approx(m * acc[0, 1])
+    assert fz + susp[0, 1] - m * G_M_PER_S2 == pytest.approx(m * acc[0, 1])
     assert (r[0, 0, 1] - r[0, 1, 1]) * b0 + susp[0, 2] == pytest.approx(jx * acc[0, 2])

@@ -312,24 +312,3 @@ def wheel_rail_geometry(y, z, phi, psi, rail_y, rail_z, side, profile: ContactPr
 def lwrrd(d_rw):
     """Seed eq. 47: the LWRRD is the relative displacement clipped at 0 (m)."""
     return np.maximum(np.asarray(d_rw, dtype=float), 0.0)
-
-
-def contact_point_eq9(y_w, phi, psi, delta, wheel_radius_m, d_w):
-    """Seed eq. 9-11: contact point of a wheel whose rolling-circle centre is at distance ``d_w`` along the axle.
-
-    Written as printed, in the seed's frame with z positive *downwards* (Zhai's convention): for phi = psi = 0
-    the point lies ``wheel_radius_m`` below the rolling-circle centre, i.e. at z_B + R_w. Returns (x, y, z).
-    ``delta`` is the contact angle (rad). The solver does not need this point (the knife-edge model works with
-    the rail point directly); it is kept for inspection of the seed's geometry.
-    """
-    lx = -np.cos(phi) * np.sin(psi)
-    ly = np.cos(phi) * np.cos(psi)
-    lz = np.sin(phi)
-    xb, yb, zb = d_w * lx, d_w * ly + y_w, d_w * lz
-    td = np.tan(delta)
-    root = np.sqrt(1.0 - lx ** 2 * (1.0 + td ** 2))
-    k = wheel_radius_m / (1.0 - lx ** 2)
-    x_c = xb + lx * wheel_radius_m * td
-    y_c = yb - k * (lx ** 2 * ly * td + lz * root)
-    z_c = zb - k * (lx ** 2 * ly * td - ly * root)
-    return x_c, y_c, z_c

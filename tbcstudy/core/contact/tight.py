@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tbcstudy.core.constants import G_M_PER_S2
 from tbcstudy.core.contact.geometry import wheel_rail_geometry
 
 
@@ -107,7 +108,7 @@ def tight_wheel_forces(car_acc, bogie_acc, wheelset_acc, *, car_mass_kg, car_pit
 
 
 def tight_reaction_forces(wheelset_acc, suspension_force, *, wheelset_mass_kg, wheelset_roll_inertia_kg_m2, b0_m,
-                          g_m_per_s2=9.81):
+                          g_m_per_s2=G_M_PER_S2):
     """Exact post-step recovery: the constraint reaction of each wheelset from its own equation of motion.
 
     wheelset_acc : (n_ws, 3) constrained (y'', z'', phi'') of each wheelset.
