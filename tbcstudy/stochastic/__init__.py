@@ -2,7 +2,8 @@
 moments, densities from moments, reliability and fragility.
 
 Solver-independent: works on numpy arrays and on xarray objects along a run dimension (dask stays lazy);
-imports tbcstudy.core.params (the attenuation table) but never the solver, and never matplotlib. xarray is
+reads the attenuation table through the data leaf ``tbcstudy.params``, imports no part of the core's solver,
+and never matplotlib. xarray is
 imported only when xarray objects are passed in.
 """
 

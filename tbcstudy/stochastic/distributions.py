@@ -12,6 +12,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy import special, stats
 
+from tbcstudy.params import table as _param_table
+
 #: standard gravity in gal (cm s-2), to turn the attenuation law's gal into g (CGPM 1901)
 GAL_PER_G = 980.665
 
@@ -189,16 +191,26 @@ ATTENUATION_AXES = ("major", "minor")
 
 
 def attenuation_coefficients(region: str = "eastern_active", axis: str = "major") -> dict[str, float]:
-    """Table 5 coefficients A, B, C, D, E (and distance_km, gal_per_g) from the parameter library."""
-    from tbcstudy.core import params
-
+    """Table 5 coefficients A, B, C, D, E (and distance_km, gal_per_g) from the parameter library's attenuation
+    file (``tbcstudy/params/attenuation.toml``, read through the leaf ``tbcstudy.params.table``: the sources stay
+    with the values there, see :func:`attenuation_sources`)."""
     if region not in ATTENUATION_REGIONS:
         raise ValueError(f"attenuation region {region!r} is not in seed Table 5; allowed: "
                          f"{', '.join(ATTENUATION_REGIONS)}")
     if axis not in ATTENUATION_AXES:
         raise ValueError(f"attenuation axis {axis!r}; allowed: {', '.join(ATTENUATION_AXES)}")
-    e = params.get(f"attenuation_{region}_{axis}", kind="attenuation")
-    return {k: float(e[k]) for k in ("A", "B", "C", "D_km", "E", "distance_km", "gal_per_g")}
+    e = _attenuation_entry(region, axis)
+    return {k: float(e[k]["value"]) for k in ("A", "B", "C", "D_km", "E", "distance_km", "gal_per_g")}
+
+
+def _attenuation_entry(region: str, axis: str) -> dict:
+    return _param_table("attenuation")[f"attenuation_{region}_{axis}"]
+
+
+def attenuation_sources(region: str = "eastern_active", axis: str = "major") -> dict[str, str]:
+    """Where each Table 5 coefficient of ``region`` / ``axis`` comes from: {name: "source (status)"}."""
+    e = _attenuation_entry(region, axis)
+    return {k: f"{v['source']} ({v.get('status', 'sourced')})" for k, v in e.items() if isinstance(v, dict)}
 
 
 def attenuation_pga(magnitude, region: str = "eastern_active", axis: str = "major", distance_km: float = 27.0):
@@ -223,8 +235,12 @@ def attenuation_pga(magnitude, region: str = "eastern_active", axis: str = "majo
 
 def as_distribution(spec):
     """A distribution object from a scipy frozen distribution, a TruncatedGutenbergRichter, or a mapping
-    ``{"distribution": "truncated_gutenberg_richter", "m0": ..., "mu": ..., "b": ...}`` /
-    ``{"distribution": "norm", "loc": ..., "scale": ...}`` (any scipy.stats name)."""
+    ``{"distribution": "truncated_gutenberg_richter", "m0": ..., "mu": ..., "b": ...}``, a study file's
+    ``{"distribution": "normal", "mean": ..., "std": ...}`` / ``"lognormal"`` (median, beta) / ``"uniform"``
+    (lower, upper), or ``{"distribution": "norm", "loc": ..., "scale": ...}`` (any scipy.stats name).
+
+    The one factory of distributions: the study layer's variables (``study.spec.RandomVariable.frozen``) use it.
+    """
     if hasattr(spec, "ppf") and hasattr(spec, "cdf"):
         return spec
     if isinstance(spec, dict):
@@ -234,6 +250,13 @@ def as_distribution(spec):
             kw.pop(k, None)
         if name in ("truncated_gutenberg_richter", "TruncatedGutenbergRichter"):
             return TruncatedGutenbergRichter(**kw)
+        # the study file's parameterisations (study.spec.DISTRIBUTIONS), in physical terms
+        if name == "normal" and set(kw) == {"mean", "std"}:
+            return stats.norm(loc=kw["mean"], scale=kw["std"])
+        if name == "lognormal" and set(kw) == {"median", "beta"}:
+            return stats.lognorm(s=kw["beta"], scale=kw["median"])
+        if name == "uniform" and set(kw) == {"lower", "upper"}:
+            return stats.uniform(loc=kw["lower"], scale=kw["upper"] - kw["lower"])
         gen = getattr(stats, str(name), None)
         if not isinstance(gen, stats.rv_continuous | stats.rv_discrete):
             raise ValueError(f"unknown distribution {name!r}; use 'truncated_gutenberg_richter' or a "

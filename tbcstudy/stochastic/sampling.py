@@ -56,6 +56,21 @@ def uniform_sample(n: int, d: int, *, method: str = "random", seed=None) -> np.n
     return np.clip(u, tiny, 1.0 - np.finfo(float).eps / 2)
 
 
+def augment_lhs(u: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n - len(u), d) new points in [0, 1) that put the union with ``u`` as close to an n-point Latin
+    hypercube as the strata allow: in each dimension the new points go, one each, into strata of the n-grid
+    that ``u`` leaves empty (chosen at random when more are empty than points are added), uniformly inside."""
+    m, d = n - u.shape[0], u.shape[1]
+    out = np.empty((m, d))
+    for j in range(d):
+        occupied = np.unique(np.minimum((u[:, j] * n).astype(np.int64), n - 1))
+        empty = np.setdiff1d(np.arange(n), occupied)
+        chosen = rng.permutation(empty)[:m] if empty.size >= m else \
+            np.concatenate([empty, rng.choice(n, m - empty.size, replace=False)])
+        out[:, j] = (rng.permutation(chosen) + rng.random(m)) / n
+    return out
+
+
 def sample(distributions, n: int, *, method: str = "random", seed=None, correlation=None) -> np.ndarray:
     """Monte-Carlo input sample in physical units.
 

@@ -31,7 +31,9 @@ from typing import Any
 import numpy as np
 
 from tbcstudy.study.keys import run_key
-from tbcstudy.study.spec import PGA_COMPONENTS, PGA_KEY, Study, StudyError
+
+# what scenario a run's values give is part of the study file's meaning (spec); re-exported here for the callers
+from tbcstudy.study.spec import Study, StudyError, _base_value, overrides_for, pga_overrides  # noqa: F401
 
 METHOD_CODES = {"pem": 0, "mc": 1, "sweep": 2}
 METHOD_NAMES = {"pem": "point estimate method", "mc": "Monte Carlo", "sweep": "deterministic sweep"}
@@ -70,39 +72,6 @@ class Design:
         return {k: np.array([o[k] for o in self.overrides]) for k in names}
 
 
-def _base_value(scenario, dotted: str):
-    node: Any = scenario.to_dict()
-    for part in dotted.split("."):
-        node = node[part]
-    return node
-
-
-def pga_overrides(scenario, pga_g: float) -> dict[str, float]:
-    """The three PGA components scaled so the reference (lateral) component equals ``pga_g``, ratios kept."""
-    base = {c: float(_base_value(scenario, f"{PGA_KEY}.{c}")) for c in PGA_COMPONENTS}
-    ref = base["lateral"] if base["lateral"] > 0.0 else max(base.values())
-    factor = float(pga_g) / ref
-    return {f"{PGA_KEY}.{c}": base[c] * factor for c in PGA_COMPONENTS}
-
-
-def overrides_for(study: Study, values: dict[str, float]) -> dict[str, Any]:
-    """Scenario overrides (dotted key -> value) of one run from its variables' values."""
-    from tbcstudy import stochastic
-
-    attenuation_pga = stochastic.attenuation_pga
-
-    out: dict[str, Any] = {}
-    for v in study.variables:
-        x = float(values[v.name])
-        if v.drives == PGA_KEY:
-            a = x if v.is_direct_pga else float(attenuation_pga(x, **dict(v.attenuation)))
-            out.update(pga_overrides(study.scenario, a))
-        else:
-            current = _base_value(study.scenario, v.drives)
-            out[v.drives] = int(round(x)) if isinstance(current, int) else x
-    return out
-
-
 def run_seeds(study: Study, method: str, n: int) -> np.ndarray:
     """One 32-bit seed per run: the stochastic layer's per-run seeds of SeedSequence(study.seed,
     spawn_key=(method code,)), i.e. of SeedSequence(study.seed, spawn_key=(method code, run index))."""
@@ -124,45 +93,29 @@ def _pem_values(study: Study) -> tuple[dict[str, np.ndarray], np.ndarray]:
 
 
 def _mc_values(study: Study, spawn_key: tuple[int, ...] = ()) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    from scipy.stats import qmc
+    import warnings
+
+    from tbcstudy.stochastic.sampling import augment_lhs, uniform_sample
 
     mc = study.monte_carlo
     k = len(study.variables)
     if k == 0:  # the randomness is in the per-run seeds only (seeds_drive)
         return {}, np.full(mc.samples, 1.0 / mc.samples)
-    # spawn_key: a sweep point's identity, so each point draws its own samples (tbcstudy.study.sweep)
-    rng = np.random.default_rng(np.random.SeedSequence(mc.seed, spawn_key=spawn_key))
-    if mc.sampling == "random":
-        u = rng.random((mc.samples, k))
-    elif mc.sampling == "lhs":
+    # spawn_key: a sweep point's identity, so each point draws its own samples (tbcstudy.study.sweep); the draw
+    # is the stochastic layer's (stochastic.sampling.uniform_sample), nested LHS stages added to it
+    seed = np.random.SeedSequence(mc.seed, spawn_key=spawn_key)
+    if mc.sampling == "lhs":
         sizes = (*mc.nested, mc.samples)
-        u = qmc.LatinHypercube(d=k, rng=rng).random(sizes[0])
+        u = uniform_sample(sizes[0], k, method="lhs", seed=seed)
         for stage, n in enumerate(sizes[1:], start=1):
             stage_rng = np.random.default_rng(np.random.SeedSequence(mc.seed, spawn_key=(stage,)))
             u = np.vstack([u, augment_lhs(u, n, stage_rng)])
     else:
-        import warnings
-
         with warnings.catch_warnings():  # scipy warns when n is not a power of 2; the study chose n
             warnings.simplefilter("ignore", UserWarning)
-            u = qmc.Sobol(d=k, scramble=True, rng=rng).random(mc.samples)
+            u = uniform_sample(mc.samples, k, method=mc.sampling, seed=seed)
     values = {v.name: np.asarray(v.frozen().ppf(u[:, j]), dtype=float) for j, v in enumerate(study.variables)}
     return values, np.full(mc.samples, 1.0 / mc.samples)
-
-
-def augment_lhs(u: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """(n - len(u), d) new points in [0, 1) that put the union with ``u`` as close to an n-point Latin
-    hypercube as the strata allow: in each dimension the new points go, one each, into strata of the n-grid
-    that ``u`` leaves empty (chosen at random when more are empty than points are added), uniformly inside."""
-    m, d = n - u.shape[0], u.shape[1]
-    out = np.empty((m, d))
-    for j in range(d):
-        occupied = np.unique(np.minimum((u[:, j] * n).astype(np.int64), n - 1))
-        empty = np.setdiff1d(np.arange(n), occupied)
-        chosen = rng.permutation(empty)[:m] if empty.size >= m else \
-            np.concatenate([empty, rng.choice(n, m - empty.size, replace=False)])
-        out[:, j] = (rng.permutation(chosen) + rng.random(m)) / n
-    return out
 
 
 def run_count(study: Study, method: str) -> int:

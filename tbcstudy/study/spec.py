@@ -107,19 +107,10 @@ class RandomVariable:
         return self.drives == PGA_KEY and self.attenuation is not None and not self.attenuation
 
     def frozen(self):
-        """A scipy.stats-like frozen distribution (pdf, cdf, ppf, moment, rvs)."""
-        p = self.parameters
-        if self.distribution == "truncated_gutenberg_richter":
-            from tbcstudy import stochastic
+        """A scipy.stats-like frozen distribution (pdf, cdf, ppf, moment, rvs): ``stochastic.as_distribution``."""
+        from tbcstudy.stochastic import as_distribution
 
-            return stochastic.TruncatedGutenbergRichter(m0=p["m0"], mu=p["mu"], b=p["b"])
-        from scipy import stats
-
-        if self.distribution == "normal":
-            return stats.norm(loc=p["mean"], scale=p["std"])
-        if self.distribution == "lognormal":
-            return stats.lognorm(s=p["beta"], scale=p["median"])
-        return stats.uniform(loc=p["lower"], scale=p["upper"] - p["lower"])
+        return as_distribution({"distribution": self.distribution, **self.parameters})
 
     def to_dict(self) -> dict[str, Any]:
         d = {"distribution": self.distribution, **self.parameters, "drives": self.drives}
@@ -443,8 +434,6 @@ def _check_outputs(study, simulate) -> None:
 def _check_support(study) -> None:
     """A bounded variable's extreme values must give valid scenarios too: a sampled value out of range is
     reported against the study key that produced it (e.g. ``variables.pga.upper``), not the scenario key."""
-    from tbcstudy.study.design import overrides_for
-
     ends = {"uniform": ("lower", "upper"), "truncated_gutenberg_richter": ("m0", "mu")}
     for v in study.variables:
         for p in ends.get(v.distribution, ()):
@@ -641,8 +630,6 @@ def load_study(path_or_mapping: str | os.PathLike | Mapping[str, Any], *, overri
     check_coordinate_names(study)
     # Check every driven key against the scenario's own validation now, at a central value of its variable,
     # so a bad key is found before the first run.
-    from tbcstudy.study.design import overrides_for
-
     for v in variables:
         try:
             scenario.replace(**overrides_for(study, {v.name: float(v.frozen().median())}))
@@ -674,3 +661,40 @@ def _nested(mc: MonteCarloSpec, nested, src) -> MonteCarloSpec:
         if (i and n <= sizes[i - 1]) or n >= mc.samples:
             raise StudyError(src, f"monte_carlo.nested[{i}]", n, f"increasing sizes below samples = {mc.samples}")
     return MonteCarloSpec(mc.samples, mc.sampling, mc.seed, sizes)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The scenario overrides of one run from its variables' values
+
+
+def _base_value(scenario, dotted: str):
+    node: Any = scenario.to_dict()
+    for part in dotted.split("."):
+        node = node[part]
+    return node
+
+
+def pga_overrides(scenario, pga_g: float) -> dict[str, float]:
+    """The three PGA components scaled so the reference (lateral) component equals ``pga_g``, ratios kept."""
+    base = {c: float(_base_value(scenario, f"{PGA_KEY}.{c}")) for c in PGA_COMPONENTS}
+    ref = base["lateral"] if base["lateral"] > 0.0 else max(base.values())
+    factor = float(pga_g) / ref
+    return {f"{PGA_KEY}.{c}": base[c] * factor for c in PGA_COMPONENTS}
+
+
+def overrides_for(study: Study, values: dict[str, float]) -> dict[str, Any]:
+    """Scenario overrides (dotted key -> value) of one run from its variables' values."""
+    from tbcstudy import stochastic
+
+    attenuation_pga = stochastic.attenuation_pga
+
+    out: dict[str, Any] = {}
+    for v in study.variables:
+        x = float(values[v.name])
+        if v.drives == PGA_KEY:
+            a = x if v.is_direct_pga else float(attenuation_pga(x, **dict(v.attenuation)))
+            out.update(pga_overrides(study.scenario, a))
+        else:
+            current = _base_value(study.scenario, v.drives)
+            out[v.drives] = int(round(x)) if isinstance(current, int) else x
+    return out

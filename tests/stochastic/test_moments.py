@@ -97,8 +97,7 @@ def test_stochastic_layer_imports_neither_xarray_nor_the_solver_for_numpy_users(
     code = ("import sys, numpy as np, tbcstudy.stochastic as s; s.moments(np.ones((3, 2)));"
             "s.point_estimates(s.TruncatedGutenbergRichter()); s.attenuation_pga(7.0);"
             "bad = [m for m in sys.modules if m.split('.')[0] in ('xarray', 'dask', 'matplotlib', 'zarr') "
-            "or (m.startswith('tbcstudy.') and m.split('.')[1] not in ('core', 'stochastic', 'params')) "
-            "or (m.startswith('tbcstudy.core.') and m != 'tbcstudy.core.params')]; "
+            "or (m.startswith('tbcstudy.') and m.split('.')[1] not in ('stochastic', 'params', '_version'))]; "
             "print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
