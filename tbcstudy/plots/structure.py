@@ -42,21 +42,3 @@ def plot_speed_sweep(speeds_kmh, peaks, *, quantity="acceleration", resonance_km
     return ax
 
 
-def plot_modes(frequencies_hz, descriptions, *, reference_hz=None, ax=None):
-    """Bar chart of natural frequencies with their descriptions (and reference values, e.g. seed Table 9)."""
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(7, 4))
-    f = np.asarray(frequencies_hz)
-    k = np.arange(1, len(f) + 1)
-    ax.bar(k, f, color="C0", label="model")
-    if reference_hz is not None:
-        r = np.asarray(reference_hz)
-        ax.plot(np.arange(1, len(r) + 1), r, "rs", label="reference")
-    for ki, fi, d in zip(k, f, descriptions, strict=True):
-        ax.text(ki, fi, f" {d}", rotation=90, va="bottom", ha="center", fontsize=7)
-    ax.set_xlabel("mode")
-    ax.set_ylabel("natural frequency (Hz)")
-    ax.legend()
-    return ax

@@ -279,10 +279,5 @@ def point_design(distributions: Sequence, *, n: int | Sequence[int] = 9, rule: s
                   None if correlation is None else np.asarray(correlation, dtype=float))
 
 
-def expectation(values, weights) -> float:
-    """sum_i w_i values_i (a design's estimate of E[h])."""
-    return float(np.sum(np.asarray(weights) * np.asarray(values)))
-
-
 __all__ = ["point_estimates", "point_design", "gauss_rule", "gauss_hermite_standard", "recurrence",
            "check_support", "Design", "OutsideSupportError"]

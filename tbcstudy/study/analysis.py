@@ -400,9 +400,3 @@ def compute_analyses(tree: xr.DataTree, study) -> dict[str, xr.Dataset]:
     return {k: complete_attrs(ds) for k, ds in out.items()}
 
 
-def write_analyses(url: str, study, storage_options=None) -> None:
-    tree = xr.open_datatree(url, engine="zarr", consolidated=False, zarr_format=3,
-                            storage_options=storage_options or None)
-    results = compute_analyses(tree, study)
-    for path, ds in results.items():
-        st.write_group(url, path, ds, storage_options)

@@ -48,10 +48,6 @@ FAULT_PAUSE_ENV, FAULT_FILE_ENV = "TBCSTUDY_FAULT_PAUSE", "TBCSTUDY_FAULT_FILE"
 _fired: set[str] = set()
 
 
-class StudyFailed(RuntimeError):
-    """Raised by callers that want an exception when runs failed (run_study itself records and goes on)."""
-
-
 class ProbeFailed(RuntimeError):
     """The first run failed, so the store's layout is unknown and nothing was stored; the message is the
     simulator's own. ``bad_input`` is True when the simulator rejected its input (exit code 2)."""

@@ -308,12 +308,6 @@ def is_consolidated(url: str, storage_options: Mapping | None = None) -> bool:
     return meta.get("consolidated_metadata") is not None
 
 
-def set_root_attrs(url: str, storage_options: Mapping | None = None, **attrs: Any) -> None:
-    """Update root attributes (one atomic write of the root metadata)."""
-    root = _open_root(url, "r+", storage_options)
-    root.attrs.update(attrs)
-
-
 def drop_consolidated(url: str, storage_options: Mapping | None = None) -> None:
     """Remove the consolidated metadata and clear ``analysis_complete`` before a driver changes the store, so
     that a driver killed afterwards never leaves a listing (or an analysis) that no longer describes the
