@@ -57,3 +57,178 @@ def test_no_module_below_plots_imports_matplotlib_or_the_plots():
                 offenders += [f"{path.relative_to(ROOT)}:{node.lineno} imports {n}" for n in names
                               if n.split(".")[0] == "matplotlib" or n.startswith("tbcstudy.plots")]
     assert not offenders, "\n".join(offenders)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Every rule of DESIGN.md's layering, on the source (imports at any depth: module level, inside functions, and
+# importlib.import_module("tbcstudy....") by name), and no import circle between tbcstudy modules.
+
+STDLIB = set(sys.stdlib_module_names) | {"__future__"}
+# layer -> (tbcstudy layers it may import, third-party top-level packages it may import)
+LAYER_RULES = {
+    "core": ({"core", "params", "_version"}, {"numpy", "scipy", "numba"}),
+    "data": ({"core", "data", "params", "_version"}, {"numpy", "scipy", "numba", "xarray", "zarr"}),
+    # stochastic: arrays / xarray; never the solver (checked on the modules below), never matplotlib
+    "stochastic": ({"core", "stochastic", "params", "_version"}, {"numpy", "scipy", "xarray", "dask"}),
+    # study: the default simulator is tbcstudy.api:simulate (the one-run facade over core and data)
+    "study": ({"core", "data", "stochastic", "study", "params", "_version", "api"},
+              {"numpy", "scipy", "xarray", "zarr", "dask", "distributed", "fsspec", "pandas"}),
+    "plots": ({"core", "data", "stochastic", "study", "plots", "params", "_version"},
+              {"numpy", "scipy", "matplotlib", "xarray"}),
+}
+SOLVER = ("tbcstudy.core.simulate", "tbcstudy.core.integrate", "tbcstudy.core.contact", "tbcstudy.core.structure")
+# imports that break an optional dependency (matplotlib below the plots), each with a comment at its call site
+OPTIONAL_IMPORTS = {
+    ("tbcstudy/study/report.py", "tbcstudy.plots.report"),
+    ("tbcstudy/study/compare.py", "tbcstudy.plots.compare"),
+}
+# import circles being removed on other branches (the lead removes these marks when they merge): members of each
+KNOWN_CIRCLES = [
+    # wave4-model (issue 13 point 1): excitation ground_motion <-> irregularity, structure <-> vehicle (mesh imports
+    # moving_load.train_layout, which imports the vehicle; scenario/simulate close the loop through them)
+    {"tbcstudy.core.excitation.ground_motion", "tbcstudy.core.excitation.irregularity",
+     "tbcstudy.core.model.scenario", "tbcstudy.core.simulate", "tbcstudy.core.structure.assemble",
+     "tbcstudy.core.structure.local_track", "tbcstudy.core.structure.mesh", "tbcstudy.core.structure.modal",
+     "tbcstudy.core.structure.moving_load", "tbcstudy.core.vehicle"},
+    # lead (issue 13 point 4, contact plug-ins): contact geometry <-> normal
+    {"tbcstudy.core.contact.geometry", "tbcstudy.core.contact.normal"},
+    # not removed on wave4-layers (see its report): the study modules' function-level imports of each other
+    {"tbcstudy.study.analysis", "tbcstudy.study.design", "tbcstudy.study.spec", "tbcstudy.study.store",
+     "tbcstudy.study.sweep"},
+]
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in sorted((ROOT / "tbcstudy").rglob("*.py")):
+        parts = list(path.relative_to(ROOT).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(module: str, path: Path):
+    """(imported dotted name, line, module path) of every import in the file, at any depth."""
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    is_pkg = path.name == "__init__.py"
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                yield a.name, node.lineno
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = module.split(".") if is_pkg else module.split(".")[:-1]
+                base = ".".join(base[: len(base) - node.level + 1] + ([node.module] if node.module else []))
+            else:
+                base = node.module or ""
+            for a in node.names:
+                sub = f"{base}.{a.name}"
+                yield (sub if sub in MODULES else base), node.lineno
+        elif (isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "import_module" and node.args
+              and isinstance(node.args[0], ast.Constant) and str(node.args[0].value).startswith("tbcstudy")):
+            yield str(node.args[0].value), node.lineno
+
+
+def _rel(path: Path) -> str:
+    return str(path.relative_to(ROOT))
+
+
+def test_every_layer_imports_only_what_design_md_allows():
+    offenders = []
+    for module, path in MODULES.items():
+        parts = module.split(".")
+        layer = parts[1] if len(parts) > 1 else ""
+        if layer not in LAYER_RULES:
+            continue
+        own, third = LAYER_RULES[layer]
+        lines = path.read_text(encoding="utf-8").splitlines()
+        for name, line in _imports(module, path):
+            top = name.split(".")[0]
+            if top == "tbcstudy":
+                target = name.split(".")[1] if "." in name else ""
+                ok = target in own
+                if layer == "stochastic" and name.startswith(SOLVER):
+                    ok = False
+                if not ok and (_rel(path), name) in OPTIONAL_IMPORTS:
+                    ok = "#" in lines[line - 1] or lines[line - 2].lstrip().startswith("#")
+                    if not ok:
+                        offenders.append(f"{_rel(path)}:{line}: allow-listed import of {name} lacks its comment")
+                        continue
+                if not ok:
+                    offenders.append(f"{_rel(path)}:{line}: {layer} imports {name}")
+            elif top not in STDLIB and top not in third:
+                offenders.append(f"{_rel(path)}:{line}: {layer} imports {name}")
+    assert not offenders, "\n".join(offenders)
+
+
+def test_matplotlib_is_imported_only_by_the_plots_and_the_cli_side():
+    offenders = [f"{_rel(p)}:{line}" for m, p in MODULES.items() for name, line in _imports(m, p)
+                 if name.split(".")[0] == "matplotlib" and m.split(".")[1] not in ("plots", "cli")]
+    assert not offenders, offenders
+
+
+def test_allow_listed_optional_imports_exist():
+    # the allow-list cannot hide a rule: every entry must still be an import in its file
+    found = {(_rel(p), name) for m, p in MODULES.items() for name, _ in _imports(m, p)}
+    assert OPTIONAL_IMPORTS <= found, OPTIONAL_IMPORTS - found
+
+
+def _circles() -> list[set[str]]:
+    # the allow-listed optional imports (study -> plots by name, for matplotlib) are not edges: the plots import
+    # the study's numbers (plots.compare -> study.compare), the study finds the drawing only when asked to draw
+    graph = {m: {n for n, _ in _imports(m, p) if n in MODULES and n != m and (_rel(p), n) not in OPTIONAL_IMPORTS}
+             for m, p in MODULES.items()}
+    index, low, stack, on, out = {}, {}, [], set(), []
+    sys.setrecursionlimit(10_000)
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = set()
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.add(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(comp)
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_circle_between_tbcstudy_modules_counting_imports_inside_functions():
+    circles = _circles()
+    # a known circle may shrink (or vanish) as its branch lands; a new circle, or one that grew, fails
+    new = [sorted(c) for c in circles if not any(c <= known for known in KNOWN_CIRCLES)]
+    assert not new, "import circles: " + "; ".join(" <-> ".join(c) for c in new)
+
+
+def test_the_circle_check_finds_a_circle():
+    # not vacuous: the check sees function-level imports (spec -> sweep inside functions closes a study circle)
+    assert any("tbcstudy.study.sweep" in c for c in _circles())
+
+
+def test_version_is_declared_once_in_a_leaf():
+    from tbcstudy import _version
+
+    assert _version.__version__ == __import__("tbcstudy").__version__
+    assert 'dynamic = ["version"]' in (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    assert not list(_imports("tbcstudy._version", MODULES["tbcstudy._version"]))

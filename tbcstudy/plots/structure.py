@@ -40,5 +40,3 @@ def plot_speed_sweep(speeds_kmh, peaks, *, quantity="acceleration", resonance_km
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
     return ax
-
-

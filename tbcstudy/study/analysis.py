@@ -398,5 +398,3 @@ def compute_analyses(tree: xr.DataTree, study) -> dict[str, xr.Dataset]:
            "reliability": _reliability(groups, study, variables),
            "fragility": _fragility(groups, study, variables)}
     return {k: complete_attrs(ds) for k, ds in out.items()}
-
-

@@ -255,6 +255,7 @@ def compare_figures(store, out_dir: str, *, confidence: float = 0.95, storage_op
     The study layer never imports matplotlib (DESIGN.md): the drawing module is found by name, as the report's.
     """
     data = collected or collect(store, storage_options=storage_options)
+    # by name: matplotlib is an optional dependency of the study layer (tests/test_layering.py allow-list)
     draw = importlib.import_module("tbcstudy.plots.compare").compare_figures
     return draw(data, out_dir, confidence=confidence)
 
