@@ -48,10 +48,6 @@ FAULT_PAUSE_ENV, FAULT_FILE_ENV = "TBCSTUDY_FAULT_PAUSE", "TBCSTUDY_FAULT_FILE"
 _fired: set[str] = set()
 
 
-class StudyFailed(RuntimeError):
-    """Raised by callers that want an exception when runs failed (run_study itself records and goes on)."""
-
-
 class ProbeFailed(RuntimeError):
     """The first run failed, so the store's layout is unknown and nothing was stored; the message is the
     simulator's own. ``bad_input`` is True when the simulator rejected its input (exit code 2)."""
@@ -134,7 +130,8 @@ def execute_run(task: RunTask) -> dict[str, Any]:
         except ValueError as exc:
             status_text = f"output does not fit the store: {exc}" if is_finished(status_text) else status_text
         if not is_finished(status_text):
-            reason = status_text
+            # a failed run's status and, for status "failed", what failed (data.convert's "reason" attribute)
+            reason = ": ".join(x for x in (status_text, str(result.attrs.get("reason", ""))) if x)
     except Exception as exc:  # noqa: BLE001 -- any failure of one run is recorded, the study goes on
         reason = f"{type(exc).__name__}: {exc}"
         if not np.isfinite(sim_s):
