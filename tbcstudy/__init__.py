@@ -14,7 +14,9 @@ __version__ = "0.3.0"
 _LAZY = {
     "load_scenario": "tbcstudy.core.model.scenario:load_scenario",
     "Scenario": "tbcstudy.core.model.scenario:Scenario",
-    "ScenarioError": "tbcstudy.core.model.scenario:ScenarioError",
+    "ScenarioError": "tbcstudy.core.model.errors:ScenarioError",
+    "build_model": "tbcstudy.core.model.build:build_model",
+    "Model": "tbcstudy.core.model.parts:Model",
     "modes": "tbcstudy.api:modes",
     "simulate": "tbcstudy.api:simulate",
     "irregularity": "tbcstudy.api:irregularity",

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from tbcstudy.core.model.scenario import Scenario, ScenarioError, load_scenario
+from tbcstudy.core.model.build import build_model
+from tbcstudy.core.model.errors import ScenarioError
+from tbcstudy.core.model.scenario import Scenario, load_scenario
 
 PARTS = ("vehicle", "bridge")
 
@@ -34,20 +36,21 @@ def modes(scenario, part: str = "bridge", n: int = 10):
         raise ScenarioError("modes", "part", part, f"allowed: {', '.join(PARTS)}")
     if n < 1:
         raise ScenarioError("modes", "n", n, "allowed: >= 1")
+    model = build_model(s)
     if part == "vehicle":
         from tbcstudy.core.vehicle import car_modes
 
         freq, desc, veh = [], [], []
-        for name in dict.fromkeys(s.train.vehicles):
-            f, d = car_modes(name, secondary_pendulum=s.train.secondary_pendulum_stiffness)
+        for car in dict.fromkeys(model.train.cars):
+            f, d = car_modes(car, secondary_pendulum=model.train.secondary_pendulum)
             freq += list(f[:n])
             desc += d[:n]
-            veh += [name] * min(n, len(f))
+            veh += [car.name] * min(n, len(f))
         attrs = {"part": "vehicle", "boundary": "wheelsets held (rigid track)"}
     else:
         from tbcstudy.core.structure.modes import bridge_modes
 
-        f, d = bridge_modes(s, n=n)
+        f, d = bridge_modes(model.structure, n=n)
         freq, desc, veh = list(f), list(d), None
         attrs = {"part": "bridge", "spans": s.bridge.spans, "rigid_piers": str(s.bridge.rigid_piers),
                  "track": s.track.model}
@@ -176,9 +179,7 @@ def check_record_files(scenario) -> None:
                                 "relative paths are relative to the scenario file)") from None
         if not stat.S_ISREG(mode):
             raise ScenarioError(s.source, key, path, f"not a regular file ({full})")
-    from tbcstudy.core.excitation.ground_motion import read_scenario_records
-
-    read_scenario_records(s)
+    build_model(s)      # reads every record (a file that does not parse as one is a ScenarioError)
 
 
 simulate.outputs = outputs

@@ -22,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from tbcstudy.core import params
 from tbcstudy.core import vehicle as veh
-from tbcstudy.core.excitation.irregularity import GermanPSD, wavenumber_band
+from tbcstudy.core.model.build import build_model
+from tbcstudy.core.excitation.irregularity import wavenumber_band
 from tbcstudy.core.structure.coupling import fe_point_matrix
 
 __all__ = ["fe_receptance_matrix", "wheel_load_psd"]
@@ -59,19 +59,16 @@ def wheel_load_psd(scenario, structure, x_first_axle_m: float, freqs_hz, *, head
     """One-sided PSD (n_f, 8) N^2/Hz of the eight wheel loads (wheel = 2 wheelset + side, left first) of the
     scenario's first car at its speed, with its first axle at ``x_first_axle_m`` on ``structure``'s track, under
     the scenario's irregularity (module docstring)."""
-    from tbcstudy.core.contact.geometry import ContactProfile
-
-    vehicle = scenario.train.vehicles[0]
-    speed_m_per_s = scenario.train.speed_m_per_s
-    e = params.get(vehicle, kind="vehicle")
+    model = build_model(scenario)
+    e = model.train.cars[0]
+    speed_m_per_s = model.train.speed_m_per_s
     M, C, K = veh.car_matrices(e)
     dofs = _vertical_dofs()
     M, C, K = M[np.ix_(dofs, dofs)], C[np.ix_(dofs, dofs)], K[np.ix_(dofs, dofs)]
-    b0 = e["half_contact_distance_b0_m"]
+    b0 = e.half_contact_distance_b0_m
     n0 = veh.static_wheel_load_N(e)
-    prof = ContactProfile.from_library(scenario.contact.wheel_profile, wheel_radius_m=e["wheel_radius_m"],
-                                       half_contact_distance_b0_m=b0)
-    k_h = 1.5 * n0 ** (1.0 / 3.0) / prof.hertz_G_m_per_N2_3
+    # the profile's Hertz constant depends on the wheel radius only (the model's profile is the first car's)
+    k_h = 1.5 * n0 ** (1.0 / 3.0) / model.contact.profile.hertz_G_m_per_N2_3
     # wheel points: wheelset z +/- b0 roll (left at +b0); column of each wheelset's (z, roll) in ``dofs``
     B = np.zeros((8, dofs.size))
     for w in range(4):
@@ -84,8 +81,11 @@ def wheel_load_psd(scenario, structure, x_first_axle_m: float, freqs_hz, *, head
     x = np.repeat(x_first_axle_m - a, 2)
     rail = np.tile([0, 1], 4)
     Gt = fe_receptance_matrix(structure, x, rail, freqs_hz, head_offset_m=head_offset_m)
-    psd = GermanPSD.from_library(scenario.track.irregularity)
-    om_lo, om_hi = wavenumber_band(scenario.track.irregularity_wavelength_m)
+    irr = model.irregularity
+    if irr.psd is None:
+        raise ValueError("wheel_load_psd: track.irregularity = 'none' has no spectrum")
+    psd = irr.psd
+    om_lo, om_hi = wavenumber_band(irr.wavelength_m)
     out = np.zeros((len(freqs_hz), 8))
     bs = psd.b_m
     for i, f in enumerate(freqs_hz):

@@ -28,7 +28,9 @@ import scipy.sparse as sp
 
 from tbcstudy.core import indices as idx
 from tbcstudy.core import vehicle as veh
+from tbcstudy.core.constants import G_M_PER_S2
 from tbcstudy.core.contact.kernel import P_B0, P_G, allocate_outputs, pack_parameters
+from tbcstudy.core.contact.states import DERAILED
 from tbcstudy.core.integrate.coupled import (
     CONTACT_DETAILED,
     CONTACT_TIGHT,
@@ -54,7 +56,11 @@ from tbcstudy.core.integrate.coupled import (
 )
 from tbcstudy.core.integrate.loop import LinearSystem, integrate
 from tbcstudy.core.integrate.schemes import scheme_from_name
-from tbcstudy.core.structure.local_track import LocalTrack
+from tbcstudy.core.model.build import build_model
+from tbcstudy.core.model.parts import Model, Outputs, Track, TrackBridge, Train
+from tbcstudy.core.structure.assemble import build_structure
+from tbcstudy.core.structure.local_track import LocalTrack, local_track_model
+from tbcstudy.core.structure.modal import DEFAULT_CUTOFF_HZ, modal_model, newmark_coefficients, point_rows
 
 __all__ = ["RailModes", "rail_modes", "simply_supported_rail_modes", "CoupledSystem", "build_system",
            "static_state", "initial_velocity", "Response", "simulate_core", "OUTPUT_INTERVAL_S",
@@ -142,39 +148,39 @@ def simply_supported_rail_modes(n_span: int, span_m: float, EI_vertical_N_m2: fl
                      {"kind": "simply_supported", "n_modes": n_m})
 
 
-def local_poles(track_entry) -> dict:
+def local_poles(track: Track) -> dict:
     """The library's starting poles of the local track model: {direction: (f_hz, zeta)}."""
-    return {d: (track_entry[f"local_{d}_frequencies_hz"], track_entry[f"local_{d}_damping"])
-            for d in ("lateral", "vertical")}
+    return track.properties.local_poles
 
 
 def rail_modes(scenario, *, cutoff_hz: float | None = None, dx_m: float = RAIL_TABLE_DX_M,
                local: bool | None = None) -> RailModes:
-    """The scenario's track-bridge modes from the FE model (``tbcstudy.core.structure``), tabulated at the rail
-    head, with the track's local dynamics under the wheels (``local``: default ``track.local_dynamics``)."""
-    from tbcstudy.core import params
-    from tbcstudy.core.structure.assemble import build_structure
-    from tbcstudy.core.structure.local_track import local_track_model
-    from tbcstudy.core.structure.modal import DEFAULT_CUTOFF_HZ, modal_model, point_rows
+    """The track-bridge modes of ``scenario`` (a Scenario, a Model or its ``TrackBridge``) from the FE model
+    (``tbcstudy.core.structure``), tabulated at the rail head, with the track's local dynamics under the wheels
+    (``local``: default ``track.local_dynamics``)."""
+    tb = scenario if isinstance(scenario, TrackBridge) else build_model(scenario).structure
+    return _rail_modes(tb, cutoff_hz=cutoff_hz, dx_m=dx_m, local=local)
 
+
+def _rail_modes(tb: TrackBridge, *, cutoff_hz: float | None, dx_m: float, local: bool | None) -> RailModes:
     t0 = time.perf_counter()
-    structure = build_structure(scenario)
+    structure = build_structure(tb)
     model = modal_model(structure, cutoff_hz=DEFAULT_CUTOFF_HZ if cutoff_hz is None else cutoff_hz)
     lines = [model.rail_line[0], model.rail_line[1]]
     x_lo = min(float(model.line_x0[li][0]) for li in lines)
     x_hi = max(float(model.line_x0[li][-1] + model.line_len[li][-1]) for li in lines)
     x = np.arange(x_lo, x_hi + 1e-9, dx_m)
-    with_track = scenario.track.model != "none"
+    with_track = tb.with_track
     head = structure.mesh.info.get("rail_head_above_axis_m", 0.0) if with_track else 0.0
     table = np.zeros((x.size, 2, 2, model.n_modes))
     for r in range(2):
         rows = point_rows(model, x, r, z_offset=head)        # (n_x, 3, n_m): lateral, vertical, roll
         table[:, r, :, :] = rows[:, :2, :]
-    use_local = (scenario.track.local_dynamics if local is None else local) and with_track
+    use_local = with_track and (tb.track.local_dynamics if local is None else local)
     lt = None
     if use_local:
-        trk = params.get(scenario.track.model, kind="track")
-        lt = local_track_model(structure, poles=local_poles(trk), half_window_m=trk["local_half_window_m"],
+        trk = tb.track.properties
+        lt = local_track_model(structure, poles=trk.local_poles, half_window_m=trk.local_half_window_m,
                                head_offset_m=head)
     info = {"kind": "fe_modal", "n_modes": model.n_modes, "cutoff_hz": model.cutoff_hz,
             "build_s": time.perf_counter() - t0, **model.info}
@@ -217,28 +223,14 @@ class CoupledSystem:
         return self.n_v + self.n_m
 
 
-def _contact_profile(scenario, train: veh.TrainModel):
-    from tbcstudy.core import params
-    from tbcstudy.core.contact.geometry import ContactProfile
-
-    e = params.get(train.vehicles[0], kind="vehicle")
-    return ContactProfile.from_library(scenario.contact.wheel_profile, wheel_radius_m=e["wheel_radius_m"],
-                                       half_contact_distance_b0_m=e["half_contact_distance_b0_m"],
-                                       friction=scenario.contact.friction)
-
-
-def _irregularity_table(scenario):
-    from tbcstudy.core.excitation.irregularity import irregularity_profile
-
-    prof = irregularity_profile(scenario)
+def _irregularity_table(model: Model):
+    prof = model.irregularity.profile()
     return float(prof.x0_m), float(prof.dx_m), np.ascontiguousarray(prof.table)
 
 
-def _ground(scenario, t):
+def _ground(model: Model, t):
     """(acceleration (n_t, 3) on the run's axis, (3,) peak |a| of the whole record) in m/s2."""
-    from tbcstudy.core.excitation.ground_motion import ground_motion_for
-
-    gm = ground_motion_for(scenario, t)
+    gm = model.excitation.motion(t)
     acc = np.ascontiguousarray(gm.acceleration)
     peak = np.max(np.abs(acc), axis=0) if gm.pga_m_per_s2 is None else np.asarray(gm.pga_m_per_s2, dtype=float)
     return acc, peak
@@ -247,9 +239,15 @@ def _ground(scenario, t):
 def train_on_bridge_window_s(scenario, t_end_s: float | None = None) -> tuple[float, float]:
     """(start, end) of the time the train is on the bridge (s): from the first axle entering the first span
     (t = 0 by the time convention) to the last axle leaving the last span, or to ``t_end_s`` (the end of the
-    run) if that is earlier; a standing train stays on the bridge to the end of the run."""
-    v = scenario.train.speed_m_per_s
-    leave = (scenario.bridge.length_m + scenario.train_length_m) / v if v > 0.0 else math.inf
+    run) if that is earlier; a standing train stays on the bridge to the end of the run. ``scenario``: a
+    Scenario or its Model."""
+    m = build_model(scenario)
+    return _on_bridge_window_s(m.train, m.bridge.length_m, t_end_s)
+
+
+def _on_bridge_window_s(train: Train, bridge_length_m: float, t_end_s: float | None) -> tuple[float, float]:
+    v = train.speed_m_per_s
+    leave = (bridge_length_m + train.length_m) / v if v > 0.0 else math.inf
     end = leave if t_end_s is None else min(leave, float(t_end_s))
     return 0.0, end
 
@@ -261,16 +259,17 @@ def intensity_measures(scenario, t_s: np.ndarray, ground_acceleration: np.ndarra
     ``pga_in_window_g``: peak |a_g| while the train is on the bridge (:func:`train_on_bridge_window_s`, ending at
     the run's last sample); ``pga_record_g``: the record's peak (``record_pga_m_per_s2``, default the peak over
     the given samples). A record whose strong motion comes after the train has left the bridge has
-    ``pga_in_window_g`` well below ``pga_record_g``.
+    ``pga_in_window_g`` well below ``pga_record_g``. ``scenario``: a Scenario or its Model.
     """
+    m = build_model(scenario)
     t = np.asarray(t_s, dtype=float)
     a = np.abs(np.asarray(ground_acceleration, dtype=float))
-    t0, t1 = train_on_bridge_window_s(scenario, float(t[-1]) if t.size else 0.0)
+    t0, t1 = _on_bridge_window_s(m.train, m.bridge.length_m, float(t[-1]) if t.size else 0.0)
     eps = 1e-9 * max(1.0, abs(t1) if math.isfinite(t1) else 1.0)
     inside = (t >= t0 - eps) & (t <= t1 + eps)
     window = np.max(a[inside], axis=0) if inside.any() else np.zeros(3)
     record = np.max(a, axis=0) if record_pga_m_per_s2 is None else np.asarray(record_pga_m_per_s2, dtype=float)
-    return {"pga_in_window_g": window / veh.G_M_PER_S2, "pga_record_g": record / veh.G_M_PER_S2}
+    return {"pga_in_window_g": window / G_M_PER_S2, "pga_record_g": record / G_M_PER_S2}
 
 
 def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple:
@@ -278,8 +277,6 @@ def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple:
     (n_xi, n_l), directions (n_l,), (x0, bay, x_lo, x_hi), Newmark coefficients (10, n_l) at dt, committed and
     trial local states (n_w, 3, n_l), shapes under each wheel (n_w, 2, n_l), the linearised rail-head response
     (n_w, 2, 4), the rail-force iterate (n_w, 2), the modal rail motion (n_w, 2, 2) and the control integers."""
-    from tbcstudy.core.structure.modal import newmark_coefficients
-
     lt = modes.local
     if lt is None:
         shape, dirs, fp_l = np.zeros((2, 0)), np.zeros(0, dtype=np.int64), np.array([0.0, 1.0, -np.inf, np.inf])
@@ -297,21 +294,25 @@ def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple:
             np.zeros((n_wheels, 2, 2)), ctl)
 
 
+_CONTACT_CODES = {"detailed": CONTACT_DETAILED, "tight": CONTACT_TIGHT}   # Contact.MODELS -> the kernel's code
+
+
 def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
                  ground_acceleration: np.ndarray | None = None) -> CoupledSystem:
-    """Assemble the coupled system of ``scenario`` (``train.model = "multibody"``).
+    """Assemble the coupled system of ``scenario`` (a Scenario or its Model; ``train.model = "multibody"``).
 
     modes : the track-bridge modes (default :func:`rail_modes` of the scenario; ``RailModes.rigid`` for a
         rigid structure); irregularity : ``(x0, dx, table)`` to override the scenario's;
         ground_acceleration : (n_t, 3) m/s2 on the run's time axis, to override the scenario's.
     """
-    s = scenario
-    if s.train.model != "multibody":
-        raise ValueError(f"build_system: train.model = {s.train.model!r}; the coupled solver needs 'multibody'")
-    train = veh.build_train(s.train.vehicles, secondary_pendulum=s.train.secondary_pendulum_stiffness)
-    stops = veh.bump_stops(train, enabled=s.train.bump_stops)
+    model = build_model(scenario)
+    tr = model.train
+    if tr.model != "multibody":
+        raise ValueError(f"build_system: train.model = {tr.model!r}; the coupled solver needs 'multibody'")
+    train = veh.build_train(tr.cars, secondary_pendulum=tr.secondary_pendulum)
+    stops = veh.bump_stops(train, enabled=tr.bump_stops)
     if modes is None:
-        modes = rail_modes(s)
+        modes = _rail_modes(model.structure, cutoff_hz=None, dx_m=RAIL_TABLE_DX_M, local=None)
     n_v, n_m, n_ws = train.n_dof, modes.n_modes, train.n_wheelsets
     n = n_v + n_m
     m = np.concatenate([np.diag(train.M).copy(), np.ones(n_m)])
@@ -319,16 +320,16 @@ def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
     K = sp.block_diag([sp.csr_matrix(train.K), sp.diags(modes.omega ** 2)], format="csr")
     linear = LinearSystem(m, C, K)
 
-    t = s.time_axis()
-    dt = s.solver.dt_s
+    t = model.time_axis()
+    dt = model.dt_s
     if ground_acceleration is None:
-        ag, record_pga = _ground(s, t)
+        ag, record_pga = _ground(model, t)
     else:
         ag = np.ascontiguousarray(ground_acceleration, dtype=float)
         record_pga = np.max(np.abs(ag), axis=0) if ag.size else np.zeros(3)
     if ag.shape != (t.size, 3):
         raise ValueError(f"ground_acceleration must have shape ({t.size}, 3), got {ag.shape}")
-    ix0, idx_, itab = _irregularity_table(s) if irregularity is None else irregularity
+    ix0, idx_, itab = _irregularity_table(model) if irregularity is None else irregularity
 
     f_const = np.zeros(n)
     f_const[:n_v] = veh.gravity_load(train)
@@ -340,8 +341,8 @@ def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
                 infl[dof, d] = train.M[dof, dof]
     infl[n_v:, :] = modes.gamma
 
-    profile = _contact_profile(s, train)
-    prm = pack_parameters(profile, lwrrd_threshold_m=s.indices.lwrrd_threshold_m)
+    profile = model.contact.profile
+    prm = pack_parameters(profile, lwrrd_threshold_m=model.outputs.lwrrd_threshold_m)
     left, right = veh.static_wheel_loads_held(train)
     n0 = np.empty(2 * n_ws)
     n0[0::2], n0[1::2] = left, right
@@ -350,9 +351,8 @@ def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
     tight[:, T_K] = 1.5 * n0 ** (1.0 / 3.0) / profile.hertz_G_m_per_N2_3
     tight[:, T_KF] = TIGHT_FLANGE_STIFFNESS_N_PER_M
 
-    ip = np.array([n_v, n_m, n_ws, CONTACT_TIGHT if s.contact.model == "tight" else CONTACT_DETAILED, t.size],
-                  dtype=np.int64)
-    fp = np.array([s.train.speed_m_per_s, modes.x0_m, modes.dx_m, ix0, idx_, 0.0, dt])
+    ip = np.array([n_v, n_m, n_ws, _CONTACT_CODES[model.contact.model], t.size], dtype=np.int64)
+    fp = np.array([tr.speed_m_per_s, modes.x0_m, modes.dx_m, ix0, idx_, 0.0, dt])
     out = allocate_outputs(n_ws)
     nw = 2 * n_ws
     fargs = (ip, fp, np.ascontiguousarray(train.wheelset_dofs, dtype=np.int64),
@@ -517,11 +517,13 @@ class Response:
         raise AttributeError(name)
 
 
-def _summary(t, v, *, standard: str, lwrrd_threshold_m: float, reduced_threshold_m: float,
+def _summary(t, v, *, outputs: Outputs, lwrrd_threshold_m: float, reduced_threshold_m: float,
              lwrrd_censored=None, t_censored=None) -> dict:
-    """Per-wheel indices of the computed part of a run (t, v); the LWRRD crossings and peaks come from the
-    censored series over the whole output axis when a wheel derailed (``lwrrd_censored`` on ``t_censored``)."""
-    lim = idx.standard_limits(standard)
+    """Per-wheel indices of the computed part of a run (t, v) against ``outputs`` (the standard's limits); the
+    LWRRD crossings and peaks come from the censored series over the whole output axis when a wheel derailed
+    (``lwrrd_censored`` on ``t_censored``)."""
+    standard = outputs.standard
+    lim = outputs.limits()
     lw, tl = (v["lwrrd"], t) if lwrrd_censored is None else (lwrrd_censored, t_censored)
     qp = idx.exceedance(t, v["derailment_factor"], lim["qp_limit"])
     off = idx.exceedance(t, v["offload_factor"], lim["offload_limit"])
@@ -612,8 +614,6 @@ def _derailment_summary(derailment: dict | None) -> dict:
 def _pad_after_derailment(variables: dict, t_all: np.ndarray, derailment: dict, threshold_m: float) -> dict:
     """Each variable on the full output axis ``t_all``: the computed rows, then NaN (contact state -1), with the
     derailed wheel's LWRRD censored at ``threshold_m`` and its state DERAILED from the event on (indices.py)."""
-    from tbcstudy.core.contact.states import DERAILED
-
     n_done = next(iter(variables.values())).shape[0]
     out = {}
     for name, a in variables.items():
@@ -638,7 +638,7 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
     jac_mode : Newmark only, 0 full Newton every iteration, 1 modified Newton (default, same tolerance).
     """
     wall0 = time.perf_counter()
-    s = scenario
+    s = build_model(scenario)
     if system is None:
         system = build_system(s, modes=modes)
     dt = s.solver.dt_s
@@ -716,7 +716,7 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
         "secondary_lateral_displacement": rec["stop"][:n_done].reshape(n_done, n_car, 2),
         "derailed": np.zeros(n_done),
     }
-    thr = s.indices.lwrrd_threshold_m
+    thr = s.outputs.lwrrd_threshold_m
     derailment = _derailment_event(system) if status == "derailed" else None
     computed_t, computed = t, variables
     if derailment is not None:
@@ -740,9 +740,9 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
     counters["integration_wall_time_s"] = res.wall_time_s
     wall = time.perf_counter() - wall0
     counters["realtime_factor"] = (counters["steps"] * dt) / max(res.wall_time_s, 1e-12)
-    reduced = s.indices.lwrrd_reduced_threshold_m
+    reduced = s.outputs.lwrrd_reduced_threshold_m
     if computed_t.size > 1:
-        summary = _summary(computed_t, computed, standard=s.indices.standard, lwrrd_threshold_m=thr,
+        summary = _summary(computed_t, computed, outputs=s.outputs, lwrrd_threshold_m=thr,
                            reduced_threshold_m=reduced,
                            lwrrd_censored=None if derailment is None else variables["lwrrd"],
                            t_censored=None if derailment is None else t)

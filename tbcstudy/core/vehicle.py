@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from tbcstudy.core import params
+from tbcstudy.core.constants import G_M_PER_S2
+from tbcstudy.core.model.parts import Car
+from tbcstudy.core.model.parts import train_layout as _train_layout
 
-G_M_PER_S2 = 9.80665
 DOF_PER_CAR = 38
 BODY_DOF = 6
 WHEELSET_DOF = 5
@@ -53,15 +53,15 @@ class CarGeometry:
     primary_z: float                      # primary suspension plane (axle-centre height)
 
 
-def car_geometry(e: params.Entry) -> CarGeometry:
-    lc, lt = e["Lc_m"], e["Lt_m"]
-    h1, h2, h3 = e["h1_m"], e["h2_m"], e["h3_m"]
+def car_geometry(e: Car) -> CarGeometry:
+    lc = e.Lc_m
+    h1, h2, h3 = e.h1_m, e.h2_m, e.h3_m
     secondary_z = -h1
     bogie_z = secondary_z - h2
     primary_z = bogie_z - h3
     return CarGeometry(
         bogie_x=(lc, -lc),
-        wheelset_x=(lc + lt, lc - lt, -lc + lt, -lc - lt),
+        wheelset_x=e.wheelset_x_m,
         bogie_z=bogie_z, wheelset_z=primary_z, secondary_z=secondary_z, primary_z=primary_z,
     )
 
@@ -108,7 +108,7 @@ def _spring_B(s: Spring, n_dof: int) -> np.ndarray:
     return B
 
 
-def secondary_pendulum_stiffness_N_per_m(e: params.Entry) -> float:
+def secondary_pendulum_stiffness_N_per_m(e: Car) -> float:
     """Geometric (pendulum) stiffness of one air spring, horizontal (N/m): ``k_p = W_s / L_p``.
 
     An air spring carries its share of the car body's weight, ``W_s = m_c g / 4`` (two air springs per bogie,
@@ -120,22 +120,22 @@ def secondary_pendulum_stiffness_N_per_m(e: params.Entry) -> float:
     the vertical spring forces vertical whatever the relative displacement). It adds to the bellows' shear
     stiffness ``k2x``, ``k2y``, taken as load-independent springs (vehicles.toml); vertically it adds nothing.
     """
-    return G_M_PER_S2 * e["car_body_mass_kg"] / 4.0 / e["secondary_pendulum_length_m"]
+    return G_M_PER_S2 * e.car_body_mass_kg / 4.0 / e.secondary_pendulum_length_m
 
 
-def car_springs(e: params.Entry, offset: int = 0, *, secondary_pendulum: bool = True) -> list[Spring]:
+def car_springs(e: Car, offset: int = 0, *, secondary_pendulum: bool = True) -> list[Spring]:
     """The suspension elements of one car whose first DOF is ``offset``.
 
     secondary_pendulum : add the air springs' geometric stiffness (:func:`secondary_pendulum_stiffness_N_per_m`)
         to their longitudinal and lateral stiffness.
     """
     g = car_geometry(e)
-    k1 = (e["k1x_N_per_m"], e["k1y_N_per_m"], e["k1z_N_per_m"])
-    c1 = (e["c1x_N_s_per_m"], e["c1y_N_s_per_m"], e["c1z_N_s_per_m"])
+    k1 = (e.k1x_N_per_m, e.k1y_N_per_m, e.k1z_N_per_m)
+    c1 = (e.c1x_N_s_per_m, e.c1y_N_s_per_m, e.c1z_N_s_per_m)
     kp = secondary_pendulum_stiffness_N_per_m(e) if secondary_pendulum else 0.0
-    k2 = (e["k2x_N_per_m"] + kp, e["k2y_N_per_m"] + kp, e["k2z_N_per_m"])
-    c2 = (e["c2x_N_s_per_m"], e["c2y_N_s_per_m"], e["c2z_N_s_per_m"])
-    b1, b2 = e["b1_m"], e["b2_m"]
+    k2 = (e.k2x_N_per_m + kp, e.k2y_N_per_m + kp, e.k2z_N_per_m)
+    c2 = (e.c2x_N_s_per_m, e.c2y_N_s_per_m, e.c2z_N_s_per_m)
+    b1, b2 = e.b1_m, e.b2_m
     body_cg = (0.0, 0.0, 0.0)
     springs = []
     for j, (bogie, bx) in enumerate(zip((BOGIE1, BOGIE2), g.bogie_x, strict=True)):
@@ -162,20 +162,19 @@ def _assemble(springs: list[Spring], n_dof: int) -> tuple[np.ndarray, np.ndarray
     return K, C
 
 
-def car_mass_diagonal(e: params.Entry) -> np.ndarray:
+def car_mass_diagonal(e: Car) -> np.ndarray:
     """Diagonal of the 38x38 car mass matrix (eq. 51-52)."""
-    body = [e["car_body_mass_kg"]] * 3 + [e["car_body_roll_inertia_kg_m2"], e["car_body_pitch_inertia_kg_m2"],
-                                          e["car_body_yaw_inertia_kg_m2"]]
-    bogie = [e["bogie_mass_kg"]] * 3 + [e["bogie_roll_inertia_kg_m2"], e["bogie_pitch_inertia_kg_m2"],
-                                        e["bogie_yaw_inertia_kg_m2"]]
-    ws = [e["wheelset_mass_kg"]] * 3 + [e["wheelset_roll_inertia_kg_m2"], e["wheelset_yaw_inertia_kg_m2"]]
+    body = [e.car_body_mass_kg] * 3 + [e.car_body_roll_inertia_kg_m2, e.car_body_pitch_inertia_kg_m2,
+                                          e.car_body_yaw_inertia_kg_m2]
+    bogie = [e.bogie_mass_kg] * 3 + [e.bogie_roll_inertia_kg_m2, e.bogie_pitch_inertia_kg_m2,
+                                        e.bogie_yaw_inertia_kg_m2]
+    ws = [e.wheelset_mass_kg] * 3 + [e.wheelset_roll_inertia_kg_m2, e.wheelset_yaw_inertia_kg_m2]
     return np.array(body + bogie + bogie + ws * N_WHEELSETS, dtype=float)
 
 
-def car_matrices(e: params.Entry | str, *, secondary_pendulum: bool = True
+def car_matrices(e: Car, *, secondary_pendulum: bool = True
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(M, C, K) of one car, each (38, 38), SI units; ``secondary_pendulum`` as in :func:`car_springs`."""
-    e = params.get(e, kind="vehicle") if isinstance(e, str) else e
     K, C = _assemble(car_springs(e, secondary_pendulum=secondary_pendulum), DOF_PER_CAR)
     return np.diag(car_mass_diagonal(e)), C, K
 
@@ -184,7 +183,7 @@ def car_matrices(e: params.Entry | str, *, secondary_pendulum: bool = True
 class TrainModel:
     """Matrices and DOF maps of a train of cars (block-diagonal cars plus couplers)."""
 
-    vehicles: tuple[str, ...]
+    vehicles: tuple[str, ...]         # the cars' library names
     M: np.ndarray
     C: np.ndarray
     K: np.ndarray
@@ -194,6 +193,7 @@ class TrainModel:
     wheelset_offset_x: np.ndarray     # (n_wheelsets,) each wheelset's distance behind the first axle (>= 0)
     wheelset_vehicle: np.ndarray      # (n_wheelsets,) car index
     static_wheel_load_N: np.ndarray   # (n_wheelsets,) static load of each wheel (left = right)
+    cars: tuple[Car, ...] = ()        # the cars' parameters, in train order
 
     @property
     def n_dof(self) -> int:
@@ -204,51 +204,26 @@ class TrainModel:
         return self.wheelset_dofs.shape[0]
 
 
-def _car_axle_local_x(e: params.Entry) -> np.ndarray:
-    return np.asarray(car_geometry(e).wheelset_x)
-
-
-def train_layout(vehicles: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+def train_layout(cars: tuple[Car, ...]) -> tuple[np.ndarray, np.ndarray]:
     """(car-centre x, wheelset x) relative to the first axle at x = 0 (the train runs towards +x)."""
-    entries = [params.get(v, kind="vehicle") for v in vehicles]
-    centres = [0.0]
-    for a, b in zip(entries, entries[1:], strict=False):
-        centres.append(centres[-1] - 0.5 * (a["car_length_m"] + b["car_length_m"]))
-    centres = np.asarray(centres)
-    axles = np.concatenate([c + _car_axle_local_x(e) for c, e in zip(centres, entries, strict=True)])
-    shift = axles[0]
-    return centres - shift, axles - shift
+    return _train_layout(tuple(cars))
 
 
-def train_axle_offsets(scenario: Any) -> np.ndarray:
-    """Each axle's distance behind the first axle (m, first = 0), for any train model of a scenario."""
-    t = scenario.train
-    if t.model == "moving_loads" and t.axle_positions_m is not None:
-        return np.asarray(t.axle_positions_m, dtype=float)
-    if t.model == "moving_loads" and t.hslm is not None:
-        from tbcstudy.core.structure.moving_load import hslm_layout  # the EN 1991-2 load models
-
-        return np.asarray(hslm_layout(t.hslm)[0], dtype=float)
-    _, axles = train_layout(tuple(t.vehicles))
-    return -axles
-
-
-def static_wheel_load_N(e: params.Entry | str) -> float:
+def static_wheel_load_N(e: Car) -> float:
     """Static load of one wheel of a symmetric car (N): an eighth of the car's weight."""
-    e = params.get(e, kind="vehicle") if isinstance(e, str) else e
-    return G_M_PER_S2 * (e["car_body_mass_kg"] / 8.0 + e["bogie_mass_kg"] / 4.0 + e["wheelset_mass_kg"] / 2.0)
+    return e.static_wheel_load_N
 
 
-def static_axle_loads_N(vehicles: tuple[str, ...]) -> np.ndarray:
+def static_axle_loads_N(cars: tuple[Car, ...]) -> np.ndarray:
     """Static load of each axle of the train (N), in axle order."""
-    return np.concatenate([np.full(N_WHEELSETS, 2.0 * static_wheel_load_N(v)) for v in vehicles])
+    return np.concatenate([np.full(N_WHEELSETS, 2.0 * c.static_wheel_load_N) for c in cars])
 
 
-def build_train(vehicles: tuple[str, ...] | list[str], *, secondary_pendulum: bool = True) -> TrainModel:
+def build_train(cars: tuple[Car, ...] | list[Car], *, secondary_pendulum: bool = True) -> TrainModel:
     """Block-diagonal car matrices plus longitudinal couplers between adjacent car bodies;
     ``secondary_pendulum`` as in :func:`car_springs`."""
-    vehicles = tuple(vehicles)
-    entries = [params.get(v, kind="vehicle") for v in vehicles]
+    entries = tuple(cars)
+    vehicles = tuple(c.name for c in entries)
     n_cars = len(entries)
     n = DOF_PER_CAR * n_cars
     M = np.zeros((n, n))
@@ -258,14 +233,14 @@ def build_train(vehicles: tuple[str, ...] | list[str], *, secondary_pendulum: bo
         sl = slice(i * DOF_PER_CAR, (i + 1) * DOF_PER_CAR)
         Mi, Ci, Ki = car_matrices(e, secondary_pendulum=secondary_pendulum)
         M[sl, sl], C[sl, sl], K[sl, sl] = Mi, Ci, Ki
-    centres, axles = train_layout(vehicles)
+    centres, axles = train_layout(entries)
     couplers = []
     for i in range(n_cars - 1):
         a, b = entries[i], entries[i + 1]
         # the coupler plane lies halfway between the two car centres; it acts along x at car-body CG height
         x_joint = 0.5 * (centres[i] + centres[i + 1])
-        k = 0.5 * (a["coupler_stiffness_N_per_m"] + b["coupler_stiffness_N_per_m"])
-        c = 0.5 * (a["coupler_damping_N_s_per_m"] + b["coupler_damping_N_s_per_m"])
+        k = 0.5 * (a.coupler_stiffness_N_per_m + b.coupler_stiffness_N_per_m)
+        c = 0.5 * (a.coupler_damping_N_s_per_m + b.coupler_damping_N_s_per_m)
         couplers.append(Spring(i * DOF_PER_CAR, False, (centres[i], 0.0, 0.0), (i + 1) * DOF_PER_CAR, False,
                                (centres[i + 1], 0.0, 0.0), (x_joint, 0.0, 0.0), (k, 0.0, 0.0), (c, 0.0, 0.0)))
     Kc, Cc = _assemble(couplers, n)
@@ -279,6 +254,7 @@ def build_train(vehicles: tuple[str, ...] | list[str], *, secondary_pendulum: bo
         wheelset_dofs=ws_dofs, wheelset_offset_x=-axles,
         wheelset_vehicle=np.repeat(np.arange(n_cars), N_WHEELSETS),
         static_wheel_load_N=np.concatenate([np.full(N_WHEELSETS, static_wheel_load_N(e)) for e in entries]),
+        cars=entries,
     )
 
 
@@ -314,7 +290,7 @@ class BumpStops:
         return int(self.dofs.shape[0])
 
 
-def bump_stop_law(e: params.Entry) -> tuple[float, float, float, float]:
+def bump_stop_law(e: Car) -> tuple[float, float, float, float]:
     """(clearance m, reference deflection m, reference force N, exponent) of the car's lateral bump stop.
 
     The library gives the clearance ``c`` and two points ``(x1, F1)``, ``(x2, F2)`` of the force against the
@@ -323,17 +299,17 @@ def bump_stop_law(e: params.Entry) -> tuple[float, float, float, float]:
     ``n = ln(F2/F1) / ln(delta2/delta1)``). With ``n > 1`` the force and its slope vanish at first contact, so
     the law is C1 (Newton sees no jump in the stiffness); n = 2.86 for the Manchester benchmark table.
     """
-    c = float(e["bump_stop_clearance_m"])
-    x = [float(v) for v in e["bump_stop_table_displacement_m"]]
-    f = [float(v) for v in e["bump_stop_table_force_N"]]
+    c = float(e.bump_stop_clearance_m)
+    x = [float(v) for v in e.bump_stop_table_displacement_m]
+    f = [float(v) for v in e.bump_stop_table_force_N]
     d1, d2 = x[0] - c, x[1] - c
     if len(x) != 2 or len(f) != 2 or not (0.0 < d1 < d2) or not (0.0 < f[0] < f[1]):
-        raise params.ParameterLibraryError(
+        raise ValueError(
             f"{e.name}: bump_stop_table_displacement_m = {x}, bump_stop_table_force_N = {f}, clearance {c}: "
             "need two points beyond the clearance with increasing displacement and force")
     n = math.log(f[1] / f[0]) / math.log(d2 / d1)
     if n <= 1.0:
-        raise params.ParameterLibraryError(f"{e.name}: the bump-stop table gives the exponent {n:.3g}; a C1 "
+        raise ValueError(f"{e.name}: the bump-stop table gives the exponent {n:.3g}; a C1 "
                                            "progressive law needs > 1")
     return c, d2, f[1], n
 
@@ -356,8 +332,7 @@ def bump_stops(train: TrainModel, *, enabled: bool = True) -> BumpStops:
     """The train's lateral bump stops (one per bogie, :class:`BumpStops`); ``enabled = False`` keeps their
     geometry (the relative displacement is still recorded) with no force."""
     dofs, coef, prm, car, bog = [], [], [], [], []
-    for i, name in enumerate(train.vehicles):
-        e = params.get(name, kind="vehicle")
+    for i, e in enumerate(train.cars):
         g = car_geometry(e)
         off = int(train.car_offsets[i])
         law = bump_stop_law(e)
@@ -402,8 +377,7 @@ def static_wheel_loads_held(train: TrainModel) -> tuple[np.ndarray, np.ndarray]:
     left = np.empty(train.n_wheelsets)
     right = np.empty(train.n_wheelsets)
     for w, dofs in enumerate(train.wheelset_dofs):
-        car = params.get(train.vehicles[train.wheelset_vehicle[w]], kind="vehicle")
-        b0 = car["half_contact_distance_b0_m"]
+        b0 = train.cars[train.wheelset_vehicle[w]].half_contact_distance_b0_m
         fz, mroll = r[dofs[2]], r[dofs[3]]
         # a left wheel force P_L at y = +b0 gives roll moment +b0 P_L
         left[w] = 0.5 * (fz + mroll / b0)
@@ -446,12 +420,11 @@ def _describe_mode(shape: np.ndarray, mass_diag: np.ndarray) -> str:
     return f"bogie {_MOTION_NAMES[DOF_NAMES_BODY[main]]} ({phase})"
 
 
-def car_modes(e: params.Entry | str, *, secondary_pendulum: bool = True) -> tuple[np.ndarray, list[str]]:
+def car_modes(e: Car, *, secondary_pendulum: bool = True) -> tuple[np.ndarray, list[str]]:
     """Natural frequencies (Hz, ascending) and names of one car's modes with its wheelsets held (bump stops
     open: a mode is a small motion about the static state)."""
     from scipy.linalg import eigh
 
-    e = params.get(e, kind="vehicle") if isinstance(e, str) else e
     M, _, K = car_matrices(e, secondary_pendulum=secondary_pendulum)
     free = np.arange(18)
     w2, shapes = eigh(K[np.ix_(free, free)], M[np.ix_(free, free)])

@@ -12,6 +12,7 @@ import xarray as xr
 
 from tbcstudy.core.excitation import ground_motion as _gm
 from tbcstudy.core.excitation import irregularity as _irr
+from tbcstudy.core.model.build import build_model
 from tbcstudy.data import schema
 
 RAILS = ("left", "right")
@@ -52,7 +53,7 @@ def profile_dataset(profile: _irr.IrregularityProfile) -> xr.Dataset:
 def irregularity_dataset(scenario) -> xr.Dataset:
     """The scenario's rail irregularity over every position a wheel visits (x from minus the approach length
     to the first axle's last position plus a margin)."""
-    return profile_dataset(_irr.irregularity_profile(scenario))
+    return profile_dataset(build_model(scenario).irregularity.profile())
 
 
 def motion_dataset(motion: _gm.GroundMotion) -> xr.Dataset:
@@ -80,4 +81,4 @@ def motion_dataset(motion: _gm.GroundMotion) -> xr.Dataset:
 
 def ground_motion_dataset(scenario) -> xr.Dataset:
     """The scenario's ground motion on its time axis (t = 0 at the start of the simulation)."""
-    return motion_dataset(_gm.ground_motion_for(scenario))
+    return motion_dataset(build_model(scenario).ground_motion())

@@ -50,7 +50,7 @@ def _coords(time_s, n_span: int) -> dict:
 
 def moving_loads_dataset(scenario) -> xr.Dataset:
     """``train.model = "moving_loads"``: constant axle forces crossing the bridge -> bridge responses."""
-    from tbcstudy.core.excitation.ground_motion import ground_motion_for
+    from tbcstudy.core.model.build import build_model
     from tbcstudy.core.structure.moving_load import simulate_moving_loads
 
     s = scenario
@@ -58,7 +58,7 @@ def moving_loads_dataset(scenario) -> xr.Dataset:
     t_axis = s.time_axis()
     record_pga = None
     try:
-        gm = ground_motion_for(s, t_axis)
+        gm = build_model(s).ground_motion(t_axis)
         ag, record_pga = gm.acceleration, gm.pga_m_per_s2
         earthquake = None if s.earthquake.model == "none" else ag
         out = simulate_moving_loads(s, ground_acceleration=earthquake)

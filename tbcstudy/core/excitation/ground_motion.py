@@ -43,28 +43,63 @@ and z (up).
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from scipy import integrate
 
-from tbcstudy.core import params
+from tbcstudy.core.constants import COMPONENTS, G_M_PER_S2
 from tbcstudy.core.excitation import records as _records
 from tbcstudy.core.excitation import spectral
 
-COMPONENTS = ("longitudinal", "lateral", "vertical")
-G_M_PER_S2 = 9.80665
 DOMAIN = 0xEA7  # seed-sequence tag of the earthquake (the irregularity uses another)
-MODELS = ("clough_penzien", "none", "record", "sine")
 
 
-def _envelope_constants() -> dict:
-    e = params.get("clough_penzien_envelope", kind="envelope")
-    return {"a": e["decay_a_1_per_s"], "b": e["decay_b_1_per_s"], "S0z_over_S0y": e["S0z_over_S0y"],
-            "cutoff_hz": e["cutoff_frequency_hz"], "n_basis": int(e["baseline_basis_functions"]),
-            "ratio_min": e["omega_f_ratio_min"], "ratio_max": e["omega_f_ratio_max"]}
+@dataclass(frozen=True)
+class Site:
+    """A site class's Clough-Penzien ground filter (library entries ``site_I`` .. ``site_IV``)."""
+
+    site_class: str
+    omega_g_rad_per_s: float
+    zeta_g: float
+
+    def __post_init__(self):
+        for f in ("omega_g_rad_per_s", "zeta_g"):
+            v = getattr(self, f)
+            if not (np.isfinite(v) and v > 0.0):
+                raise ValueError(f"Site.{f} = {v!r}: allowed > 0")
+
+
+@dataclass(frozen=True)
+class CloughPenzienEnvelope:
+    """The envelope and synthesis constants of the Clough-Penzien model (library ``clough_penzien_envelope``).
+
+    decay_a_1_per_s, decay_b_1_per_s : eq. 33's exponents; S0z_over_S0y : vertical to horizontal intensity;
+    cutoff_frequency_hz : the highest line; baseline_basis_functions : terms of the baseline correction;
+    omega_f_ratio_min/max : the seed's range of omega_f / omega_g.
+    """
+
+    decay_a_1_per_s: float
+    decay_b_1_per_s: float
+    S0z_over_S0y: float
+    cutoff_frequency_hz: float
+    baseline_basis_functions: int
+    omega_f_ratio_min: float
+    omega_f_ratio_max: float
+
+    def __post_init__(self):
+        if not (0.0 < self.decay_a_1_per_s < self.decay_b_1_per_s):
+            raise ValueError(f"CloughPenzienEnvelope.decay_a_1_per_s = {self.decay_a_1_per_s!r}, decay_b_1_per_s = "
+                             f"{self.decay_b_1_per_s!r}: allowed 0 < a < b")
+        for f in ("S0z_over_S0y", "cutoff_frequency_hz", "omega_f_ratio_min", "omega_f_ratio_max"):
+            v = getattr(self, f)
+            if not (np.isfinite(v) and v > 0.0):
+                raise ValueError(f"CloughPenzienEnvelope.{f} = {v!r}: allowed > 0")
+        if int(self.baseline_basis_functions) < 1:
+            raise ValueError(f"CloughPenzienEnvelope.baseline_basis_functions = {self.baseline_basis_functions!r}: "
+                             "allowed >= 1")
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -125,9 +160,9 @@ class CloughPenzien:
             raise ValueError(f"CloughPenzien.S0_m2_per_s3 = {self.S0_m2_per_s3!r}: allowed >= 0")
 
     @classmethod
-    def for_site(cls, site_class: str, omega_f_ratio: float = 0.1, S0_m2_per_s3: float = 1.0) -> CloughPenzien:
-        """Library site ``site_<class>``; omega_f = ratio * omega_g, zeta_f = zeta_g (seed Sec. 2.7)."""
-        wg, zg = site_parameters(site_class)
+    def for_site(cls, site: Site, omega_f_ratio: float = 0.1, S0_m2_per_s3: float = 1.0) -> CloughPenzien:
+        """The spectrum of ``site``; omega_f = ratio * omega_g, zeta_f = zeta_g (seed Sec. 2.7)."""
+        wg, zg = site.omega_g_rad_per_s, site.zeta_g
         return cls(wg, zg, omega_f_ratio * wg, zg, S0_m2_per_s3)
 
     def psd(self, omega) -> np.ndarray:
@@ -137,12 +172,6 @@ class CloughPenzien:
     def band_variance(self, band_rad_per_s: tuple[float, float]) -> float:
         val, _ = integrate.quad(self.psd, *band_rad_per_s, limit=400, epsabs=0.0, epsrel=1e-10)
         return float(val)
-
-
-def site_parameters(site_class: str) -> tuple[float, float]:
-    """(omega_g rad/s, zeta_g) of library entry ``site_<class>``."""
-    e = params.get(f"site_{site_class}", kind="site")
-    return float(e["omega_g_rad_per_s"]), float(e["zeta_g"])
 
 
 def stationary_samples(model: CloughPenzien, n: int, dt_s: float, rng: np.random.Generator, *,
@@ -289,18 +318,18 @@ def no_motion(t) -> GroundMotion:
 
 
 def clough_penzien_record(*, omega_g: float, zeta_g: float, omega_f_ratio: float, pga_m_per_s2, dt_s: float,
-                          duration_s: float, seed: int | np.random.SeedSequence, tau0_s: float = 0.0,
-                          cutoff_hz: float | None = None, baseline: bool = True,
+                          duration_s: float, seed: int | np.random.SeedSequence, envelope: CloughPenzienEnvelope,
+                          tau0_s: float = 0.0, cutoff_hz: float | None = None, baseline: bool = True,
                           envelope_a: float | None = None, envelope_b: float | None = None) -> GroundMotion:
     """A Clough-Penzien record on its own axis ``tau_j = tau0_s + j dt_s <= duration_s`` (steps 1-4 above).
 
-    pga_m_per_s2 : (3,) target peaks (longitudinal, lateral, vertical). Returns a GroundMotion with
+    pga_m_per_s2 : (3,) target peaks (longitudinal, lateral, vertical); envelope : the model's constants
+    (``cutoff_hz``, ``envelope_a``, ``envelope_b`` override its cut-off and decays). Returns a GroundMotion with
     ``t_s = tau`` and ``start_s = 0``.
     """
-    c = _envelope_constants()
-    a_env = c["a"] if envelope_a is None else envelope_a
-    b_env = c["b"] if envelope_b is None else envelope_b
-    cutoff = 2.0 * np.pi * (c["cutoff_hz"] if cutoff_hz is None else cutoff_hz)
+    a_env = envelope.decay_a_1_per_s if envelope_a is None else envelope_a
+    b_env = envelope.decay_b_1_per_s if envelope_b is None else envelope_b
+    cutoff = 2.0 * np.pi * (envelope.cutoff_frequency_hz if cutoff_hz is None else cutoff_hz)
     pga = np.asarray(pga_m_per_s2, dtype=float).reshape(3)
     if np.any(pga < 0.0) or not np.all(np.isfinite(pga)):
         raise ValueError(f"pga_m_per_s2 = {pga.tolist()}: allowed finite values >= 0")
@@ -312,7 +341,7 @@ def clough_penzien_record(*, omega_g: float, zeta_g: float, omega_f_ratio: float
     n_period = spectral.n_period_for(int(math.floor(duration_s / dt_s + 1e-9)) + 1, dt_s)
     tau = tau0_s + dt_s * np.arange(n)
     horizontal = CloughPenzien(omega_g, zeta_g, omega_f_ratio * omega_g, zeta_g, 1.0)
-    vertical = CloughPenzien(omega_g, zeta_g, omega_f_ratio * omega_g, zeta_g, c["S0z_over_S0y"])
+    vertical = CloughPenzien(omega_g, zeta_g, omega_f_ratio * omega_g, zeta_g, envelope.S0z_over_S0y)
     env = envelope(tau, a_env, b_env)
     children = spectral.seed_sequence(seed, DOMAIN).spawn(3)
     acc = np.empty((n, 3))
@@ -321,18 +350,19 @@ def clough_penzien_record(*, omega_g: float, zeta_g: float, omega_f_ratio: float
                                offset_s=tau0_s, n_period=n_period)
         acc[:, j] = env * x
     if baseline:
-        acc = baseline_correct(acc, dt_s, weight=env, n_basis=c["n_basis"])
+        acc = baseline_correct(acc, dt_s, weight=env, n_basis=int(envelope.baseline_basis_functions))
     factors = np.empty(3)
     for j in range(3):
         acc[:, j], factors[j] = scale_to_peak(acc[:, j], pga[j])
     vel, disp = integrate_motion(acc, dt_s)
-    s0 = factors ** 2 * np.array([1.0, 1.0, c["S0z_over_S0y"]])
+    s0 = factors ** 2 * np.array([1.0, 1.0, envelope.S0z_over_S0y])
     return GroundMotion(tau, acc, vel, disp, "clough_penzien", 0.0, pga, factors, s0, float(duration_s))
 
 
 def clough_penzien_motion(t, *, omega_g: float, zeta_g: float, omega_f_ratio: float, pga_g, start_s: float,
-                          seed: int | np.random.SeedSequence, duration_s: float = 20.0,
-                          cutoff_hz: float | None = None, baseline: bool = True) -> GroundMotion:
+                          seed: int | np.random.SeedSequence, envelope: CloughPenzienEnvelope,
+                          duration_s: float = 20.0, cutoff_hz: float | None = None,
+                          baseline: bool = True) -> GroundMotion:
     """Clough-Penzien ground motion on the run's uniform time axis t (s); zero before ``start_s``.
 
     pga_g : (3,) target peaks in g (longitudinal, lateral, vertical); duration_s : record length (envelope time).
@@ -340,8 +370,8 @@ def clough_penzien_motion(t, *, omega_g: float, zeta_g: float, omega_f_ratio: fl
     dt, tau0, k = _record_grid(t, start_s)
     rec = clough_penzien_record(omega_g=omega_g, zeta_g=zeta_g, omega_f_ratio=omega_f_ratio,
                                 pga_m_per_s2=np.asarray(pga_g, dtype=float) * G_M_PER_S2, dt_s=dt,
-                                duration_s=duration_s, seed=seed, tau0_s=tau0, cutoff_hz=cutoff_hz,
-                                baseline=baseline)
+                                duration_s=duration_s, seed=seed, envelope=envelope, tau0_s=tau0,
+                                cutoff_hz=cutoff_hz, baseline=baseline)
     return _place(rec, np.asarray(t, dtype=float), k, start_s)
 
 
@@ -397,130 +427,117 @@ def sine_motion(t, *, frequency_hz: float, amplitude_m: float, direction: str, s
 
 
 # --------------------------------------------------------------------------------------------------------------
-# Scenario level
+# The excitation family: one frozen object per model, validated at construction, each giving its ground motion
+# on a run's time axis (``motion(t)``). ``EXCITATIONS`` is the one list of the model names.
 
 
-def _error(scenario, key: str, value, allowed: str) -> Exception:
-    from tbcstudy.core.model.scenario import ScenarioError
-
-    return ScenarioError(getattr(scenario, "source", "<scenario>"), key, value, allowed)
-
-
-def _resolve(scenario, path: str) -> str:
-    resolve = getattr(scenario, "resolve_path", None)
-    return resolve(path) if resolve is not None else path
-
-
-def _record_files(scenario) -> dict[str, str]:
-    rec = scenario.earthquake.record_file
-    if isinstance(rec, str):
-        # a single file drives every component (each scaled to its own PGA)
-        return {c: rec for c in COMPONENTS}
-    return dict(rec or {})
-
-
-def read_scenario_records(scenario) -> dict[str, _records.Record]:
-    """The scenario's record files (earthquake.record_file), read and converted to m/s^2."""
-    eq = scenario.earthquake
-    out = {}
-    for comp, path in _record_files(scenario).items():
-        try:
-            out[comp] = _records.read_record(_resolve(scenario, path), eq.record_unit)
-        except _records.RecordError as exc:
-            raise _error(scenario, f"earthquake.record_file.{comp}", path, str(exc)) from None
+def _pga3(pga_g) -> tuple[float, float, float]:
+    out = tuple(float(v) for v in pga_g)
+    if len(out) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in out):
+        raise ValueError(f"pga_g = {pga_g!r}: allowed three finite peaks >= 0 (g), {', '.join(COMPONENTS)}")
     return out
 
 
-def validate_excitation_inputs(scenario, parts: tuple[str, ...] = ("track", "earthquake")) -> None:
-    """Check the excitation inputs of a scenario before any computation; raises ScenarioError naming the key
-    path, the value and what is allowed.
+@dataclass(frozen=True)
+class NoExcitation:
+    """No ground motion (``earthquake.model = "none"``)."""
 
-    "track": the irregularity name and wavelength band; "earthquake": the model, site class, omega_f_ratio,
-    duration, the record files (present, readable, parseable), the record unit and the sine parameters.
-    """
-    tr, eq = scenario.track, scenario.earthquake
-    if "track" in parts:
-        _validate_track(scenario, tr)
-    if "earthquake" in parts:
-        _validate_earthquake(scenario, eq)
+    name: ClassVar[str] = "none"
 
-
-def _validate_track(scenario, tr) -> None:
-    allowed_irr = ("none", *params.names("irregularity"))
-    if tr.irregularity not in allowed_irr:
-        raise _error(scenario, "track.irregularity", tr.irregularity, f"allowed: {', '.join(allowed_irr)}")
-    band = tuple(tr.irregularity_wavelength_m)
-    if len(band) != 2 or not (0.0 < band[0] < band[1]):
-        raise _error(scenario, "track.irregularity_wavelength_m", list(band),
-                     "expected [shortest, longest] with 0 < shortest < longest (m)")
-    from tbcstudy.core.excitation.irregularity import DEFAULT_DX_M
-
-    if band[0] <= 4.0 * DEFAULT_DX_M:
-        raise _error(scenario, "track.irregularity_wavelength_m", list(band),
-                     f"the shortest wavelength must exceed {4 * DEFAULT_DX_M} m (the profile is sampled every "
-                     f"{DEFAULT_DX_M} m)")
-
-
-def _validate_earthquake(scenario, eq) -> None:
-    if eq.model not in MODELS:
-        raise _error(scenario, "earthquake.model", eq.model, f"allowed: {', '.join(MODELS)}")
-    if eq.model == "clough_penzien":
-        sites = [params.get(n).metadata.get("site_class") for n in params.names("site")]
-        if eq.site_class not in sites:
-            raise _error(scenario, "earthquake.site_class", eq.site_class, f"allowed: {', '.join(sites)}")
-        c = _envelope_constants()
-        if not (c["ratio_min"] <= eq.omega_f_ratio <= c["ratio_max"]):
-            raise _error(scenario, "earthquake.omega_f_ratio", eq.omega_f_ratio,
-                         f"allowed: {c['ratio_min']} to {c['ratio_max']} (seed Sec. 2.7)")
-        if not eq.duration_s > 0.0:
-            raise _error(scenario, "earthquake.duration_s", eq.duration_s, "allowed: > 0")
-    if eq.model == "record":
-        if eq.record_unit not in _records.UNIT_TO_M_PER_S2:
-            raise _error(scenario, "earthquake.record_unit", eq.record_unit,
-                         f"allowed: {', '.join(_records.UNIT_TO_M_PER_S2)}")
-        files = _record_files(scenario)
-        if not files:
-            raise _error(scenario, "earthquake.record_file", eq.record_file,
-                         "earthquake.model = 'record' needs a record file (PEER .AT2 or two-column CSV) per "
-                         f"component, e.g. {{lateral = 'x.AT2'}}; components: {', '.join(COMPONENTS)}")
-        for comp, path in files.items():
-            if comp not in COMPONENTS:
-                raise _error(scenario, f"earthquake.record_file.{comp}", path,
-                             f"allowed components: {', '.join(COMPONENTS)}")
-            full = _resolve(scenario, path)
-            if not os.path.isfile(full):
-                raise _error(scenario, f"earthquake.record_file.{comp}", path, f"no such file ({full})")
-        read_scenario_records(scenario)
-    if eq.model == "sine":
-        if not eq.sine_frequency_hz > 0.0:
-            raise _error(scenario, "earthquake.sine_frequency_hz", eq.sine_frequency_hz, "allowed: > 0")
-        if not eq.sine_amplitude_m >= 0.0:
-            raise _error(scenario, "earthquake.sine_amplitude_m", eq.sine_amplitude_m, "allowed: >= 0")
-        if eq.sine_direction not in ("lateral", "vertical"):
-            raise _error(scenario, "earthquake.sine_direction", eq.sine_direction, "allowed: lateral, vertical")
-
-
-def _pga_tuple(pga) -> tuple[float, float, float]:
-    if hasattr(pga, "as_tuple"):
-        return tuple(float(v) for v in pga.as_tuple())
-    return float(pga.longitudinal), float(pga.lateral), float(pga.vertical)
-
-
-def ground_motion_for(scenario, t=None) -> GroundMotion:
-    """The scenario's ground motion on the time axis t (default ``scenario.time_axis()``), zero before
-    ``scenario.earthquake_start_s()``. Inputs are validated first (:func:`validate_excitation_inputs`)."""
-    validate_excitation_inputs(scenario, ("earthquake",))
-    eq = scenario.earthquake
-    t = scenario.time_axis() if t is None else np.asarray(t, dtype=float)
-    start = float(scenario.earthquake_start_s())
-    if eq.model == "none":
+    def motion(self, t) -> GroundMotion:
         return no_motion(t)
-    if eq.model == "sine":
-        return sine_motion(t, frequency_hz=eq.sine_frequency_hz, amplitude_m=eq.sine_amplitude_m,
-                           direction=eq.sine_direction, start_s=start)
-    pga = _pga_tuple(eq.pga_g)
-    if eq.model == "record":
-        return record_motion(t, read_scenario_records(scenario), pga_g=pga, start_s=start)
-    wg, zg = site_parameters(eq.site_class)
-    return clough_penzien_motion(t, omega_g=wg, zeta_g=zg, omega_f_ratio=eq.omega_f_ratio, pga_g=pga,
-                                 start_s=start, seed=eq.seed, duration_s=float(eq.duration_s))
+
+
+@dataclass(frozen=True)
+class SineExcitation:
+    """A shaking rig (``"sine"``): d = A sin(2 pi f tau) in ``direction`` from ``start_s`` on."""
+
+    frequency_hz: float
+    amplitude_m: float
+    direction: str
+    start_s: float = 0.0
+
+    name: ClassVar[str] = "sine"
+    DIRECTIONS: ClassVar[tuple[str, ...]] = ("lateral", "vertical")
+
+    def __post_init__(self):
+        if not (math.isfinite(self.frequency_hz) and self.frequency_hz > 0.0):
+            raise ValueError(f"SineExcitation.frequency_hz = {self.frequency_hz!r}: allowed > 0")
+        if not (math.isfinite(self.amplitude_m) and self.amplitude_m >= 0.0):
+            raise ValueError(f"SineExcitation.amplitude_m = {self.amplitude_m!r}: allowed >= 0")
+        if self.direction not in self.DIRECTIONS:
+            raise ValueError(f"SineExcitation.direction = {self.direction!r}: allowed: {', '.join(self.DIRECTIONS)}")
+
+    def motion(self, t) -> GroundMotion:
+        return sine_motion(t, frequency_hz=self.frequency_hz, amplitude_m=self.amplitude_m,
+                           direction=self.direction, start_s=self.start_s)
+
+
+@dataclass(frozen=True)
+class RecordExcitation:
+    """Recorded components (``"record"``, component name -> :class:`~.records.Record` in m/s^2, read when the
+    model is built), each scaled to its ``pga_g`` and laid onto the run's axis from ``start_s`` on."""
+
+    records: Mapping[str, _records.Record]
+    pga_g: tuple[float, float, float]
+    start_s: float = 0.0
+    n_basis: int = 4
+
+    name: ClassVar[str] = "record"
+
+    def __post_init__(self):
+        object.__setattr__(self, "pga_g", _pga3(self.pga_g))
+        if not self.records:
+            raise ValueError("RecordExcitation.records = {}: allowed: at least one component")
+        for comp in self.records:
+            if comp not in COMPONENTS:
+                raise ValueError(f"RecordExcitation.records: component {comp!r}: allowed {', '.join(COMPONENTS)}")
+
+    def motion(self, t) -> GroundMotion:
+        return record_motion(t, self.records, pga_g=self.pga_g, start_s=self.start_s, n_basis=self.n_basis)
+
+
+@dataclass(frozen=True)
+class CloughPenzienExcitation:
+    """A synthetic Clough-Penzien earthquake (``"clough_penzien"``, steps 1-5 of the module docstring)."""
+
+    site: Site
+    envelope: CloughPenzienEnvelope
+    pga_g: tuple[float, float, float]
+    seed: int
+    omega_f_ratio: float = 0.1
+    duration_s: float = 20.0
+    start_s: float = 0.0
+
+    name: ClassVar[str] = "clough_penzien"
+
+    def __post_init__(self):
+        object.__setattr__(self, "pga_g", _pga3(self.pga_g))
+        e = self.envelope
+        if not (e.omega_f_ratio_min <= self.omega_f_ratio <= e.omega_f_ratio_max):
+            raise ValueError(f"CloughPenzienExcitation.omega_f_ratio = {self.omega_f_ratio!r}: allowed "
+                             f"{e.omega_f_ratio_min} to {e.omega_f_ratio_max} (seed Sec. 2.7)")
+        if not (math.isfinite(self.duration_s) and self.duration_s > 0.0):
+            raise ValueError(f"CloughPenzienExcitation.duration_s = {self.duration_s!r}: allowed > 0")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
+            raise ValueError(f"CloughPenzienExcitation.seed = {self.seed!r}: allowed an integer >= 0")
+
+    def motion(self, t) -> GroundMotion:
+        return clough_penzien_motion(t, omega_g=self.site.omega_g_rad_per_s, zeta_g=self.site.zeta_g,
+                                     omega_f_ratio=self.omega_f_ratio, pga_g=self.pga_g, start_s=self.start_s,
+                                     seed=self.seed, envelope=self.envelope, duration_s=float(self.duration_s))
+
+
+EXCITATIONS = {cls.name: cls for cls in (CloughPenzienExcitation, NoExcitation, RecordExcitation, SineExcitation)}
+EXCITATION_MODELS = tuple(EXCITATIONS)       # the one list of ``earthquake.model`` names
+Excitation = CloughPenzienExcitation | NoExcitation | RecordExcitation | SineExcitation
+
+
+def read_records(files: Mapping[str, str], unit: str) -> dict[str, _records.Record]:
+    """Record files (component -> path) read and converted to m/s^2 (``RecordError`` names the file)."""
+    return {comp: _records.read_record(path, unit) for comp, path in files.items()}
+
+
+def ground_motion_for(excitation: Excitation, t) -> GroundMotion:
+    """The ground motion of ``excitation`` (one of ``EXCITATIONS``) on the run's time axis ``t`` (s)."""
+    return excitation.motion(np.asarray(t, dtype=float))

@@ -42,7 +42,6 @@ import numba
 import numpy as np
 from scipy import integrate
 
-from tbcstudy.core import params
 from tbcstudy.core.excitation import spectral
 
 COMPONENTS = ("vertical_profile", "alignment", "cross_level", "gauge")
@@ -76,12 +75,6 @@ class GermanPSD:
             v = getattr(self, f)
             if not (np.isfinite(v) and v > 0.0):
                 raise ValueError(f"GermanPSD.{f} = {v!r}: allowed > 0")
-
-    @classmethod
-    def from_library(cls, name: str) -> GermanPSD:
-        e = params.get(name, kind="irregularity")
-        return cls(e["Av_m2_rad_per_m"], e["Aa_m2_rad_per_m"], e["Ag_m2_rad_per_m"], e["Omega_c_rad_per_m"],
-                   e["Omega_r_rad_per_m"], e["Omega_s_rad_per_m"], e["b_m"])
 
     def _base(self, w):
         w2 = np.asarray(w, dtype=float) ** 2
@@ -274,31 +267,49 @@ def make_profile(psd: GermanPSD | None, band_wavelength_m: tuple[float, float], 
     return IrregularityProfile(float(x0_m), float(dx_m), table, r, name, seed_meta, tuple(band_wavelength_m), b)
 
 
-def profile_extent(scenario, margin_m: float = DEFAULT_MARGIN_M) -> tuple[float, float]:
-    """(x_start, x_end) in m that every wheel visits during the run, plus a margin at the far end.
+@dataclass(frozen=True)
+class Irregularity:
+    """The rail irregularity of a run: ``name`` ("none" or a library spectrum), its ``psd`` (None: a perfect
+    track), the wavelength band (m), the phase seed, and the stretch of line the wheels visit: from
+    ``x_start_m`` (minus the approach length, so the whole train stands on the profile at t = 0) to
+    ``first_axle_end_m`` (the first axle's final position)."""
 
-    Start: minus the approach length (``track.approach_length_m``, None -> train length + 50 m), so the whole
-    train stands on the profile at t = 0. End: the first axle's final position (bridge end + train length for
-    'until_train_leaves_bridge', speed * duration otherwise) plus ``margin_m``.
-    """
-    train_len = float(scenario.train_length_m)
-    approach = scenario.track.approach_length_m
-    approach = train_len + 50.0 if approach is None else float(approach)
-    bridge_len = scenario.bridge.spans * scenario.bridge.span_length_m
-    first_axle_end = max(bridge_len + train_len, scenario.train.speed_m_per_s * scenario.duration())
-    return -approach, first_axle_end + margin_m
+    name: str
+    psd: GermanPSD | None
+    wavelength_m: tuple[float, float]
+    seed: int
+    x_start_m: float
+    first_axle_end_m: float
+
+    def __post_init__(self):
+        band = tuple(float(v) for v in self.wavelength_m)
+        if len(band) != 2 or not (0.0 < band[0] < band[1]):
+            raise ValueError(f"Irregularity.wavelength_m = {list(self.wavelength_m)!r}: allowed [shortest, "
+                             "longest] with 0 < shortest < longest (m)")
+        if band[0] <= 4.0 * DEFAULT_DX_M:
+            raise ValueError(f"Irregularity.wavelength_m = {list(band)!r}: the shortest wavelength must exceed "
+                             f"{4 * DEFAULT_DX_M} m (the profile is sampled every {DEFAULT_DX_M} m)")
+        object.__setattr__(self, "wavelength_m", band)
+        if (self.psd is None) != (self.name == "none"):
+            raise ValueError(f"Irregularity.name = {self.name!r} with psd {self.psd!r}: allowed: 'none' exactly "
+                             "without a spectrum")
+        if not (np.isfinite(self.x_start_m) and np.isfinite(self.first_axle_end_m)
+                and self.x_start_m < self.first_axle_end_m):
+            raise ValueError(f"Irregularity.x_start_m = {self.x_start_m!r}, first_axle_end_m = "
+                             f"{self.first_axle_end_m!r}: allowed finite, start before end")
+
+    def extent(self, margin_m: float = DEFAULT_MARGIN_M) -> tuple[float, float]:
+        """(x_start, x_end) in m that every wheel visits during the run, plus ``margin_m`` at the far end."""
+        return self.x_start_m, self.first_axle_end_m + margin_m
+
+    def profile(self, *, dx_m: float = DEFAULT_DX_M, margin_m: float = DEFAULT_MARGIN_M) -> IrregularityProfile:
+        """The profile over every position a wheel visits (:meth:`extent`)."""
+        x_start, x_end = self.extent(margin_m)
+        return make_profile(self.psd, self.wavelength_m, x_start, x_end - x_start, dx_m, self.seed,
+                            name=self.name)
 
 
-def irregularity_profile(scenario, *, dx_m: float = DEFAULT_DX_M,
+def irregularity_profile(irregularity: Irregularity, *, dx_m: float = DEFAULT_DX_M,
                          margin_m: float = DEFAULT_MARGIN_M) -> IrregularityProfile:
-    """The scenario's rail irregularity over every position a wheel visits (see :func:`profile_extent`).
-
-    The track inputs are validated first (ScenarioError naming the key path)."""
-    from tbcstudy.core.excitation.ground_motion import validate_excitation_inputs
-
-    validate_excitation_inputs(scenario, ("track",))
-    tr = scenario.track
-    x_start, x_end = profile_extent(scenario, margin_m)
-    psd = None if tr.irregularity == "none" else GermanPSD.from_library(tr.irregularity)
-    return make_profile(psd, tuple(tr.irregularity_wavelength_m), x_start, x_end - x_start, dx_m,
-                        tr.irregularity_seed, name=tr.irregularity)
+    """The run's rail irregularity over every position a wheel visits (:meth:`Irregularity.profile`)."""
+    return irregularity.profile(dx_m=dx_m, margin_m=margin_m)

@@ -1,7 +1,10 @@
 """Scenario files: TOML -> frozen, validated dataclasses (INTERFACE.md "Scenario file").
 
 Every error is raised before any computation as :class:`ScenarioError`, whose message names the file, the dotted
-key path, the offending value and what is allowed.
+key path, the offending value and what is allowed. A section constructed directly (``SolverSpec(dt_s=-1)``) is
+checked the same way. Loading a scenario also builds its typed model (:func:`tbcstudy.core.model.build.build_model`:
+the library entries it names, read once), so the rules that need the library are checked at load too; the
+builders take that model, not the scenario.
 """
 
 from __future__ import annotations
@@ -19,20 +22,18 @@ from types import MappingProxyType
 from typing import Any
 
 from tbcstudy.core import params
+from tbcstudy.core.constants import COMPONENTS, DIRECTIONS, G_M_PER_S2
+from tbcstudy.core.excitation.ground_motion import EXCITATION_MODELS
+from tbcstudy.core.model.build import build_model, max_contact_dt_s
+from tbcstudy.core.model.errors import ScenarioError
+from tbcstudy.core.model.parts import Contact, Train
 
-G_M_PER_S2 = 9.80665
+__all__ = ["ScenarioError", "Scenario", "load_scenario", "from_mapping", "parse_set_options", "max_contact_dt_s",
+           "SECTIONS", "G_M_PER_S2"]
+
 SITE_CLASSES = ("I", "II", "III", "IV")
 STANDARDS = ("china", "europe", "japan", "usa")
 HSLM_NAMES = tuple(f"A{i}" for i in range(1, 11))
-COMPONENTS = ("longitudinal", "lateral", "vertical")
-
-
-class ScenarioError(ValueError):
-    """Bad scenario input: names the file, the key path, the value and what is allowed."""
-
-    def __init__(self, source: str, key: str, value: Any, allowed: str):
-        self.source, self.key, self.value, self.allowed = source, key, value, allowed
-        super().__init__(f"{source}: {key} = {value!r}: {allowed}")
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -47,8 +48,22 @@ def _f(default, *, kind, choices=None, lo=None, hi=None, lo_open=False, doc="", 
     return field(default=default, metadata=meta)
 
 
+class _Section:
+    """Every field checked against its declaration at construction (``SolverSpec(dt_s=-1)`` raises
+    ScenarioError naming the section, the field, the value and the allowed range); values are normalised
+    (numbers to float or int, lists to tuples)."""
+
+    def __post_init__(self):
+        section = SECTION_NAMES.get(type(self).__name__, type(self).__name__)
+        for f in fields(self):
+            if "kind" not in f.metadata:
+                continue
+            v = _check_value(getattr(self, f.name), f.metadata, type(self).__name__, f"{section}.{f.name}")
+            object.__setattr__(self, f.name, v)
+
+
 @dataclass(frozen=True)
-class PGA:
+class PGA(_Section):
     """Peak ground accelerations of the three components, in g."""
 
     longitudinal: float = _f(0.41, kind="float", lo=0.0, hi=3.0)
@@ -60,8 +75,8 @@ class PGA:
 
 
 @dataclass(frozen=True)
-class TrainSpec:
-    model: str = _f("multibody", kind="str", choices=("multibody", "moving_loads"))
+class TrainSpec(_Section):
+    model: str = _f("multibody", kind="str", choices=Train.MODELS)
     vehicles: tuple = _f(("ice3_motor", "ice3_trailer", "ice3_trailer", "ice3_motor"), kind="names:vehicle")
     speed_kmh: float = _f(250.0, kind="float", lo=0.0, hi=600.0)
     hslm: str | None = _f(None, kind="str", choices=HSLM_NAMES, allow_none=True)
@@ -77,7 +92,7 @@ class TrainSpec:
 
 
 @dataclass(frozen=True)
-class BridgeSpec:
+class BridgeSpec(_Section):
     spans: int = _f(3, kind="int", lo=1, hi=200)
     span_length_m: float = _f(32.0, kind="float", lo=1.0, hi=200.0, lo_open=True)
     girder: str = _f("box_girder_32m", kind="name:bridge")
@@ -98,7 +113,7 @@ class BridgeSpec:
 
 
 @dataclass(frozen=True)
-class TrackSpec:
+class TrackSpec(_Section):
     model: str = _f("crts2_slab", kind="str", choices=("crts2_slab", "none"))
     irregularity: str = _f("german_low", kind="str", choices=("german_low", "german_high", "none"))
     irregularity_seed: int = _f(1, kind="int", lo=0)
@@ -112,8 +127,8 @@ class TrackSpec:
 
 
 @dataclass(frozen=True)
-class EarthquakeSpec:
-    model: str = _f("clough_penzien", kind="str", choices=("clough_penzien", "none", "record", "sine"))
+class EarthquakeSpec(_Section):
+    model: str = _f("clough_penzien", kind="str", choices=EXCITATION_MODELS)
     site_class: str = _f("II", kind="str", choices=SITE_CLASSES)
     pga_g: PGA = field(default_factory=PGA, metadata={"kind": "pga"})
     seed: int = _f(1, kind="int", lo=0)
@@ -126,18 +141,18 @@ class EarthquakeSpec:
     record_unit: str = _f("g", kind="str", choices=("g", "m/s2", "cm/s2"))
     sine_frequency_hz: float = _f(0.8, kind="float", lo=0.0, hi=100.0, lo_open=True)
     sine_amplitude_m: float = _f(0.105, kind="float", lo=0.0, hi=2.0)
-    sine_direction: str = _f("lateral", kind="str", choices=("lateral", "vertical"))
+    sine_direction: str = _f("lateral", kind="str", choices=DIRECTIONS)
 
 
 @dataclass(frozen=True)
-class ContactSpec:
-    model: str = _f("detailed", kind="str", choices=("detailed", "tight"))
+class ContactSpec(_Section):
+    model: str = _f("detailed", kind="str", choices=Contact.MODELS)
     friction: float = _f(0.3, kind="float", lo=0.0, hi=1.0, lo_open=True)
     wheel_profile: str = _f("lma", kind="str", choices=("lma",))
 
 
 @dataclass(frozen=True)
-class IndicesSpec:
+class IndicesSpec(_Section):
     standard: str = _f("china", kind="str", choices=STANDARDS)
     lwrrd_threshold_m: float = _f(0.020, kind="float", lo=0.0, hi=0.1, lo_open=True,
                                   doc="derailment threshold of the LWRRD (seed Sec. 3.3: 20 mm); reaching it is a "
@@ -147,7 +162,7 @@ class IndicesSpec:
 
 
 @dataclass(frozen=True)
-class SolverSpec:
+class SolverSpec(_Section):
     dt_s: float = _f(1.0e-4, kind="float", lo=0.0, hi=0.01, lo_open=True)
     duration_s: Any = _f("until_train_leaves_bridge", kind="duration")
     scheme: str = _f("newmark", kind="str", choices=("newmark", "zhai"))
@@ -159,6 +174,7 @@ SECTIONS = {
     "train": TrainSpec, "bridge": BridgeSpec, "track": TrackSpec, "earthquake": EarthquakeSpec,
     "contact": ContactSpec, "indices": IndicesSpec, "solver": SolverSpec,
 }
+SECTION_NAMES = {cls.__name__: name for name, cls in SECTIONS.items()} | {"PGA": "earthquake.pga_g"}
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -322,45 +338,41 @@ class Scenario:
             _set_dotted(data, key.replace("__", "."), value, self.source)
         return from_mapping(data, source=self.source, base_dir=self.base_dir)
 
-    # -- derived quantities -------------------------------------------------------------------------------
+    # -- derived quantities (from the typed model, built once per scenario) ------------------------------
+    def model(self):
+        """The typed model of this scenario (:func:`tbcstudy.core.model.build.build_model`)."""
+        return build_model(self)
+
     @property
     def axle_offsets_m(self) -> tuple[float, ...]:
         """Each axle's distance behind the first axle (m), from the vehicles' geometry or the load model."""
-        from tbcstudy.core.vehicle import train_axle_offsets  # local: vehicle imports this module's types
-
-        return tuple(train_axle_offsets(self))
+        return build_model(self).train.axle_offsets_m
 
     @property
     def train_length_m(self) -> float:
         """Distance from the first to the last axle (m)."""
-        return float(self.axle_offsets_m[-1])
+        return build_model(self).train.length_m
 
     def duration(self) -> float:
         """Simulated time (s); 'until_train_leaves_bridge' = the last axle leaves the last span."""
-        d = self.solver.duration_s
-        if d == "until_train_leaves_bridge":
-            v = self.train.speed_m_per_s
-            if v <= 0.0:
-                raise ScenarioError(self.source, "solver.duration_s", d,
-                                    "a train standing still never leaves the bridge: give a number of seconds")
-            return (self.bridge.length_m + self.train_length_m) / v
-        return float(d)
+        return build_model(self).duration_s
 
     def n_steps(self) -> int:
-        return int(math.ceil(self.duration() / self.solver.dt_s - 1e-9))
+        return build_model(self).n_steps()
 
     def time_axis(self):
-        import numpy as np
-
-        return np.arange(self.n_steps() + 1) * self.solver.dt_s
+        return build_model(self).time_axis()
 
     def earthquake_start_s(self) -> float:
         s = self.earthquake.start
         return 0.0 if s == "train_enters_bridge" else float(s)
 
     def approach_length_m(self) -> float:
+        track = build_model(self).track
+        if track is not None:
+            return track.approach_length_m
         a = self.track.approach_length_m
-        return self.train_length_m + 50.0 if a is None else float(a)
+        return build_model(self).train.length_m + 50.0 if a is None else float(a)
 
     def resolve_path(self, path: str) -> str:
         return path if os.path.isabs(path) else os.path.join(self.base_dir, path)
@@ -483,47 +495,15 @@ def _check_consistency(s: Scenario) -> None:
             full = s.resolve_path(path)
             if not os.path.isfile(full):
                 raise ScenarioError(src, f"earthquake.record_file.{comp}", path, f"no such file ({full})")
-    girder = params.get(s.bridge.girder, kind="bridge")
-    for name in s.bridge.overrides:
-        if name not in girder:
-            raise ScenarioError(src, f"bridge.overrides.{name}", s.bridge.overrides[name],
-                                f"not a parameter of girder {s.bridge.girder!r}; allowed: "
-                                f"{', '.join(girder.parameters)}")
     if s.indices.lwrrd_reduced_threshold_m > s.indices.lwrrd_threshold_m:
         raise ScenarioError(src, "indices.lwrrd_reduced_threshold_m", s.indices.lwrrd_reduced_threshold_m,
                             f"at most indices.lwrrd_threshold_m ({s.indices.lwrrd_threshold_m} m)")
     if s.bridge.element_length_m > s.bridge.span_length_m:
         raise ScenarioError(src, "bridge.element_length_m", s.bridge.element_length_m,
                             f"at most the span length ({s.bridge.span_length_m} m)")
-    if t.model == "multibody":
-        limit = max_contact_dt_s(t.vehicles)
-        if s.solver.dt_s > limit:
-            raise ScenarioError(src, "solver.dt_s", s.solver.dt_s,
-                                f"too coarse to resolve the wheel-rail contact: allowed <= {limit:.3g} s "
-                                "(1/20 of the Hertz contact period of the lightest wheelset)")
-    if t.model == "multibody" or t.hslm is None:
-        s.train_length_m  # noqa: B018 -- resolves the train geometry now, so bad vehicles fail here
-
-
-def max_contact_dt_s(vehicles) -> float:
-    """The largest dt that resolves the wheel-rail contact: 1/20 of the Hertz contact period.
-
-    The period uses the linearised Hertz stiffness at the static wheel load (G of the worn LMA wheel, Zhai's
-    simplified formula) and half a wheelset's mass; 20 steps per period keeps the average-acceleration
-    scheme's period error below 1 % (its relative period elongation is (omega dt)^2 / 12).
-    """
-    from tbcstudy.core.vehicle import static_wheel_load_N
-
-    worst = math.inf
-    for name in set(vehicles):
-        e = params.get(name, kind="vehicle")
-        radius = e["wheel_radius_m"]
-        g_hertz = 3.86e-8 * radius ** -0.115
-        load = static_wheel_load_N(e)
-        k_lin = 1.5 / g_hertz ** 1.5 * (g_hertz * load ** (2.0 / 3.0)) ** 0.5
-        period = 2.0 * math.pi * math.sqrt(0.5 * e["wheelset_mass_kg"] / k_lin)
-        worst = min(worst, period / 20.0)
-    return worst
+    # the rules that need the library (girder overrides, the contact time step, the train geometry, the
+    # excitation's entries and record files) are checked by building the typed model now
+    build_model(s)
 
 
 def load_scenario(path_or_mapping: str | os.PathLike | Mapping[str, Any], **overrides: Any) -> Scenario:

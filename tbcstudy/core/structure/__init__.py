@@ -3,8 +3,9 @@ modal reduction and moving-point coupling used by the coupled solver, and moving
 
 Public verbs:
 
-* ``build_structure(scenario) -> Structure`` (sparse K, M, C; DOF maps; mesh)
-* ``bridge_modes(scenario, n=10) -> (frequencies_hz, descriptions)``
+* ``build_structure(track_bridge) -> Structure`` (sparse K, M, C; DOF maps; mesh), ``track_bridge`` being
+  ``build_model(scenario).structure``
+* ``bridge_modes(track_bridge, n=10) -> (frequencies_hz, descriptions)``
 * ``simulate_moving_loads(scenario) -> dict`` of numpy arrays
 * ``modal_model(structure, cutoff_hz=DEFAULT_CUTOFF_HZ) -> ModalModel`` with ``interpolate`` / ``scatter`` /
   ``point_rows`` / ``residual_flexibility`` / ``newmark_step`` for the coupled solver

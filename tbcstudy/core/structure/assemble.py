@@ -1,4 +1,4 @@
-"""Assembly (COO -> scipy.sparse) and the public ``build_structure(scenario) -> Structure``."""
+"""Assembly (COO -> scipy.sparse) and the public ``build_structure(track_bridge) -> Structure``."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from tbcstudy.core.model.parts import TrackBridge
 from tbcstudy.core.structure import elements as el
 from tbcstudy.core.structure.damping import rayleigh_coefficients
 from tbcstudy.core.structure.mesh import Mesh, build_mesh
@@ -84,17 +85,22 @@ def _first_frequency_hz(K, M, free) -> float:
     return float(np.sqrt(max(vals[0], 0.0)) / (2.0 * np.pi))
 
 
-def build_structure(scenario, *, rigid_bearings: bool = False) -> Structure:
-    """Assemble the scenario's track-bridge system (see :mod:`tbcstudy.core.structure.mesh` for the model).
+def build_structure(tb: TrackBridge, *, rigid_bearings: bool = False) -> Structure:
+    """Assemble the track-bridge system ``tb`` (``build_model(scenario).structure``; see
+    :mod:`tbcstudy.core.structure.mesh` for the model).
 
     Damping: Rayleigh (eq. 7) on the bridge with omega_i = the first natural frequency of this model and
     omega_j = 2 pi bridge.rayleigh_upper_hz, plus the track's discrete fastener and CA-mortar dampers.
-    Results are cached per (scenario, rigid_bearings): the object is immutable.
+    Results are cached per (tb, rigid_bearings): the object is immutable, and ``tb`` holds only what defines
+    the structure (a new speed or earthquake reuses it; the train only through the approach length).
     """
-    key = (_scenario_key(scenario), bool(rigid_bearings))
+    if not isinstance(tb, TrackBridge):
+        raise TypeError(f"build_structure takes a TrackBridge (build_model(scenario).structure), got "
+                        f"{type(tb).__name__}")
+    key = (tb, bool(rigid_bearings))
     hit = _CACHE.get(key)
     if hit is None:
-        hit = _build(scenario, rigid_bearings)
+        hit = _build(tb, rigid_bearings)
         if len(_CACHE) >= 8:
             _CACHE.pop(next(iter(_CACHE)))
         _CACHE[key] = hit
@@ -104,20 +110,9 @@ def build_structure(scenario, *, rigid_bearings: bool = False) -> Structure:
 _CACHE: dict = {}
 
 
-def _scenario_key(s) -> str:
-    """Only what defines the structure: a new speed or earthquake reuses it; the train matters only through
-    the default approach length (its length) when there is a track."""
-    d = s.to_dict()
-    keep = {k: d.get(k) for k in ("bridge", "track")}
-    if s.track.model != "none" and s.track.approach_length_m is None:
-        t = d.get("train", {})
-        keep["train"] = {k: t.get(k) for k in ("model", "vehicles", "hslm", "axle_positions_m")}
-    return repr(keep)
-
-
-def _build(scenario, rigid_bearings):
+def _build(tb: TrackBridge, rigid_bearings):
     t0 = time.perf_counter()
-    mesh = build_mesh(scenario, rigid_bearings=rigid_bearings)
+    mesh = build_mesh(tb, rigid_bearings=rigid_bearings)
     parts = assemble_parts(mesh)
     K = (parts["K_bridge"] + parts["K_track"]).tocsr()
     M = (parts["M_bridge"] + parts["M_track"]).tocsr()
@@ -128,9 +123,9 @@ def _build(scenario, rigid_bearings):
     mask[support] = False
     free = np.nonzero(mask)[0]
     t_asm = time.perf_counter() - t0
-    zeta = scenario.bridge.damping_ratio
+    zeta = tb.bridge.damping_ratio
     f_i = _first_frequency_hz(K, M, free)
-    f_j = scenario.bridge.rayleigh_upper_hz
+    f_j = tb.bridge.rayleigh_upper_hz
     a0, a1 = rayleigh_coefficients(zeta, f_i, f_j) if zeta > 0 else (0.0, 0.0)
     C = (a0 * parts["M_bridge"] + a1 * parts["K_bridge"] + parts["C_track"] + parts["C_bridge_links"]).tocsr()
     info = dict(mesh.info)

@@ -46,6 +46,7 @@ from scipy.optimize import least_squares, nnls
 
 from tbcstudy.core.structure.coupling import fe_point_matrix
 from tbcstudy.core.structure.mesh import PART_CODE
+from tbcstudy.core.structure.modal import point_rows
 
 __all__ = ["LocalTrack", "fixed_interface_receptance", "fit_local_modes", "local_track_model", "coupled_receptance",
            "modal_receptance", "DIRECTIONS", "FIT_BAND_HZ", "TOLERANCE"]
@@ -282,7 +283,6 @@ def coupled_receptance(structure, modal, local: LocalTrack | None, x_m: float, x
     """The rail-head point receptance (n_f, n_xi, 2) m/N [lateral, vertical] that a wheel sees in the coupled
     solver at ``x_m + xi * bay``: the girder/pier modes (with the track condensed on them) plus the local track
     model. Compare with ``fixed_interface_receptance(..., clamp_girder=False)``, the full FE model."""
-    from tbcstudy.core.structure.modal import point_rows
 
     bay = structure.mesh.info["fastener_spacing_m"]
     h = structure.mesh.info["rail_head_above_axis_m"] if head_offset_m is None else float(head_offset_m)

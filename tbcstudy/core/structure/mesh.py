@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tbcstudy.core import params
+from tbcstudy.core.model.parts import TrackBridge
 from tbcstudy.core.structure import elements as el
 
 PARTS = ("girder", "pier", "rail_left", "rail_right", "slab", "ground")
@@ -105,41 +105,21 @@ class Mesh:
     info: dict = field(default_factory=dict)
 
 
-def _gauge(track_entry) -> float:
-    return float(track_entry["gauge_m"]) if track_entry is not None else 1.435
-
-
-def girder_values(s) -> dict:
-    """The girder entry's values with ``bridge.overrides`` applied."""
-    vals = params.get(s.bridge.girder, kind="bridge").values()
-    vals.update(dict(s.bridge.overrides))
-    return vals
-
-
-def default_approach_length_m(s) -> float:
-    a = s.track.approach_length_m
-    if a is not None:
-        return float(a)
-    from tbcstudy.core.structure.moving_load import train_layout
-
-    offsets, _ = train_layout(s)
-    return float(offsets[-1]) + 50.0
-
-
-def build_mesh(s, *, rigid_bearings: bool = False) -> Mesh:
-    """Nodes, elements and links of the scenario's track-bridge system.
+def build_mesh(tb: TrackBridge, *, rigid_bearings: bool = False) -> Mesh:
+    """Nodes, elements and links of the track-bridge system ``tb`` (the bridge and, unless None, the track).
 
     rigid_bearings : replace the bearing springs by stiff ones (verification against closed forms).
     """
-    g = girder_values(s)
-    n_span = s.bridge.spans
-    Lspan = s.bridge.span_length_m
-    ne = max(1, math.ceil(Lspan / s.bridge.element_length_m - 1e-9))
-    Egir = g["E_Pa"]
-    Ggir = Egir / (2.0 * (1.0 + g["poisson_ratio"]))
-    with_track = s.track.model != "none"
-    trk = params.get(s.track.model, kind="track") if with_track else None
-    gauge = _gauge(trk) if trk is not None else float(params.get("crts2_slab", kind="track")["gauge_m"])
+    bridge, track = tb.bridge, tb.track
+    g = bridge.girder
+    n_span = bridge.spans
+    Lspan = bridge.span_length_m
+    ne = max(1, math.ceil(Lspan / bridge.element_length_m - 1e-9))
+    Egir = g.E_Pa
+    Ggir = Egir / (2.0 * (1.0 + g.poisson_ratio))
+    with_track = track is not None
+    trk = track.properties if with_track else None
+    gauge = float(tb.gauge_m)
 
     xyz: list = []
     part: list = []
@@ -160,55 +140,54 @@ def build_mesh(s, *, rigid_bearings: bool = False) -> Mesh:
         girder_elems.append(np.column_stack([ids[:-1], ids[1:]]))
     gel = np.concatenate(girder_elems)
     n_g = len(gel)
-    mJ_g = g.get("mass_polar_inertia_kg_m2_per_m",
-                 g["mass_per_m_kg_per_m"] * (g["I_vertical_m4"] + g["I_lateral_m4"]) / g["area_m2"])
+    mJ_g = g.polar_inertia_kg_m2_per_m
     beams.append(BeamGroup("girder", "bridge", gel, *(np.full(n_g, v) for v in (
-        Egir, Ggir, g["area_m2"], g["I_vertical_m4"], g["I_lateral_m4"], g["torsion_J_m4"],
-        g["mass_per_m_kg_per_m"], mJ_g)), np.tile([0.0, 1.0, 0.0], (n_g, 1))))
+        Egir, Ggir, g.area_m2, g.I_vertical_m4, g.I_lateral_m4, g.torsion_J_m4,
+        g.mass_per_m_kg_per_m, mJ_g)), np.tile([0.0, 1.0, 0.0], (n_g, 1))))
 
     # ---- piers or rigid supports ---------------------------------------------------------------------------
-    hb = g["centroid_to_bearing_m"]
-    eb = g["bearing_half_spacing_m"]
+    hb = g.centroid_to_bearing_m
+    eb = g.bearing_half_spacing_m
     support_nodes = []
     pier_nodes = []
     top_nodes = []
-    pier = params.get(s.bridge.pier, kind="pier")
-    H = s.bridge.pier_height_m if s.bridge.pier_height_m is not None else pier["height_m"]
+    pier = bridge.pier
+    H = bridge.pier_height_m
     for j in range(n_span + 1):
         x = j * Lspan
-        if s.bridge.rigid_piers:
+        if bridge.rigid_piers:
             top = add_nodes([[x, 0.0, -hb]], "ground")
             support_nodes.extend(top)
             top_nodes.append(top[0])
             pier_nodes.append(np.array([], dtype=int))
             continue
-        npe = int(pier["n_elements"])
+        npe = int(pier.n_elements)
         zs = -hb - H + np.linspace(0.0, H, npe + 1)
         ids = add_nodes(np.column_stack([np.full_like(zs, x), np.zeros_like(zs), zs]), "pier")
         support_nodes.append(ids[0])
         pier_nodes.append(ids)
         top_nodes.append(ids[-1])
         pe = np.column_stack([ids[:-1], ids[1:]])
-        Ep = pier["E_Pa"]
-        Gp = Ep / (2.0 * (1.0 + pier["poisson_ratio"]))
-        mJp = pier["mass_per_m_kg_per_m"] * (pier["I_transverse_m4"] + pier["I_longitudinal_m4"]) / pier["area_m2"]
+        Ep = pier.E_Pa
+        Gp = Ep / (2.0 * (1.0 + pier.poisson_ratio))
+        mJp = pier.mass_per_m_kg_per_m * (pier.I_transverse_m4 + pier.I_longitudinal_m4) / pier.area_m2
         # local x = +z, local y = global y: local I_z resists lateral bending, local I_y longitudinal bending
         beams.append(BeamGroup(f"pier{j}", "bridge", pe, *(np.full(npe, v) for v in (
-            Ep, Gp, pier["area_m2"], pier["I_longitudinal_m4"], pier["I_transverse_m4"], pier["torsion_J_m4"],
-            pier["mass_per_m_kg_per_m"], mJp)), np.tile([0.0, 1.0, 0.0], (npe, 1))))
+            Ep, Gp, pier.area_m2, pier.I_longitudinal_m4, pier.I_transverse_m4, pier.torsion_J_m4,
+            pier.mass_per_m_kg_per_m, mJp)), np.tile([0.0, 1.0, 0.0], (npe, 1))))
 
     # ---- bearings ------------------------------------------------------------------------------------------
-    bear = params.get(s.bridge.bearing, kind="bearing")
+    bear = bridge.bearing
     # a "rigid" library entry (bridge.toml [rigid]): penalty supports at the girder axis (textbook beam)
-    rigid_entry = "relative_stiffness" in bear
-    hb_bear = 0.0 if bear.get("at_girder_axis", False) else hb    # support point below the girder axis
+    rigid_entry = bear.rigid
+    hb_bear = 0.0 if bear.at_girder_axis else hb    # support point below the girder axis
     if rigid_bearings or rigid_entry:
-        factor = bear["relative_stiffness"] if rigid_entry else _RIGID_FACTOR
-        kz = ky = kx_fix = factor * 48.0 * Egir * g["I_vertical_m4"] / Lspan ** 3
-        kx_mov = bear.get("k_longitudinal_movable_N_per_m", 0.0) if rigid_entry else 0.0
+        factor = bear.relative_stiffness if rigid_entry else _RIGID_FACTOR
+        kz = ky = kx_fix = factor * 48.0 * Egir * g.I_vertical_m4 / Lspan ** 3
+        kx_mov = bear.k_longitudinal_movable_N_per_m if rigid_entry else 0.0
     else:
-        kz, ky = bear["k_vertical_N_per_m"], bear["k_lateral_N_per_m"]
-        kx_fix, kx_mov = bear["k_longitudinal_fixed_N_per_m"], bear["k_longitudinal_movable_N_per_m"]
+        kz, ky = bear.k_vertical_N_per_m, bear.k_lateral_N_per_m
+        kx_fix, kx_mov = bear.k_longitudinal_fixed_N_per_m, bear.k_longitudinal_movable_N_per_m
     ga, gb, ka = [], [], []
     ra, rb = [], []
     for j in range(n_span):
@@ -233,7 +212,7 @@ def build_mesh(s, *, rigid_bearings: bool = False) -> Mesh:
     g_x0 = gxyz[gel[:, 0], 0]
     g_len = gxyz[gel[:, 1], 0] - g_x0
     g_dofs = np.concatenate([6 * gel[:, :1] + np.arange(6), 6 * gel[:, 1:] + np.arange(6)], axis=1)
-    z_deck = g["centroid_to_deck_m"]
+    z_deck = g.centroid_to_deck_m
     deck = Line("deck", g_x0, g_len, g_dofs, np.array([gauge / 2, -gauge / 2]), np.array([z_deck, z_deck]))
     mid = []
     for j in range(n_span):
@@ -242,47 +221,47 @@ def build_mesh(s, *, rigid_bearings: bool = False) -> Mesh:
         mid.append([e, (xm - g_x0[e]) / g_len[e]])
     mid = np.array(mid)
 
-    info = {"girder_elements_per_span": ne, "pier_height_m": None if s.bridge.rigid_piers else float(H),
+    info = {"girder_elements_per_span": ne, "pier_height_m": None if bridge.rigid_piers else float(H),
             "gauge_m": gauge, "with_track": with_track, "rigid_bearings": rigid_bearings or rigid_entry,
             "bearing_below_axis_m": hb_bear}
 
     # ---- track ---------------------------------------------------------------------------------------------
     if with_track:
-        rail = params.get("chn60", kind="rail")
-        sp = s.track.fastener_spacing_m
-        app = default_approach_length_m(s)
+        rail = track.rail
+        sp = track.fastener_spacing_m
+        app = track.approach_length_m
         Lb = n_span * Lspan
         k0 = -math.ceil(app / sp - 1e-9)
         k1 = math.ceil((Lb + app) / sp - 1e-9)
         xs = np.arange(k0, k1 + 1) * sp
         n_t = len(xs)
-        z_rail = z_deck + trk["track_height_m"]
-        hf = trk["fastener_height_m"]
-        ts = trk["slab_thickness_m"]
-        ws = trk["slab_width_m"]
+        z_rail = z_deck + trk.track_height_m
+        hf = trk.fastener_height_m
+        ts = trk.slab_thickness_m
+        ws = trk.slab_width_m
         z_slab = z_rail - hf - ts / 2
         zeros = np.zeros(n_t)
         rl = add_nodes(np.column_stack([xs, zeros + gauge / 2, zeros + z_rail]), "rail_left")
         rr = add_nodes(np.column_stack([xs, zeros - gauge / 2, zeros + z_rail]), "rail_right")
         sl = add_nodes(np.column_stack([xs, zeros, zeros + z_slab]), "slab")
-        Er, Gr = rail["E_Pa"], rail["G_Pa"]
-        mJr = rail["mass_per_m_kg_per_m"] / rail["area_m2"] * (rail["I_vertical_m4"] + rail["I_lateral_m4"])
+        Er, Gr = rail.E_Pa, rail.G_Pa
+        mJr = rail.mass_per_m_kg_per_m / rail.area_m2 * (rail.I_vertical_m4 + rail.I_lateral_m4)
         ref = np.tile([0.0, 1.0, 0.0], (n_t - 1, 1))
         for name, ids in (("rail_left", rl), ("rail_right", rr)):
             beams.append(BeamGroup(name, "track", np.column_stack([ids[:-1], ids[1:]]), *(np.full(n_t - 1, v) for v in (
-                Er, Gr, rail["area_m2"], rail["I_vertical_m4"], rail["I_lateral_m4"], rail["torsion_J_m4"],
-                rail["mass_per_m_kg_per_m"], mJr)), ref))
-        Es = trk["slab_E_Pa"]
-        Gs = Es / (2.0 * (1.0 + trk["slab_poisson_ratio"]))
+                Er, Gr, rail.area_m2, rail.I_vertical_m4, rail.I_lateral_m4, rail.torsion_J_m4,
+                rail.mass_per_m_kg_per_m, mJr)), ref))
+        Es = trk.slab_E_Pa
+        Gs = Es / (2.0 * (1.0 + trk.slab_poisson_ratio))
         Js = ws * ts ** 3 / 3.0 * (1.0 - 0.63 * ts / ws)
-        ms = trk["slab_mass_per_m_kg_per_m"]
+        ms = trk.slab_mass_per_m_kg_per_m
         beams.append(BeamGroup("slab", "track", np.column_stack([sl[:-1], sl[1:]]), *(np.full(n_t - 1, v) for v in (
-            Es, Gs, ws * ts, trk["slab_I_vertical_m4"], trk["slab_I_lateral_m4"], Js, ms,
+            Es, Gs, ws * ts, trk.slab_I_vertical_m4, trk.slab_I_lateral_m4, Js, ms,
             ms * (ws ** 2 + ts ** 2) / 12.0)), ref))
         # fasteners: rail foot (0.08 m below the rail axis, the rest of hf is pad/plate) to slab top
-        kf = np.array([trk["fastener_k_longitudinal_N_per_m"], trk["fastener_k_lateral_N_per_m"],
-                       trk["fastener_k_vertical_N_per_m"], trk["fastener_k_roll_N_m_per_rad"], 0.0, 0.0])
-        cf = np.array([0.0, trk["fastener_c_lateral_N_s_per_m"], trk["fastener_c_vertical_N_s_per_m"], 0, 0, 0])
+        kf = np.array([trk.fastener_k_longitudinal_N_per_m, trk.fastener_k_lateral_N_per_m,
+                       trk.fastener_k_vertical_N_per_m, trk.fastener_k_roll_N_m_per_rad, 0.0, 0.0])
+        cf = np.array([0.0, trk.fastener_c_lateral_N_s_per_m, trk.fastener_c_vertical_N_s_per_m, 0, 0, 0])
         for name, ids, y in (("fasteners_left", rl, gauge / 2), ("fasteners_right", rr, -gauge / 2)):
             ra = np.tile([0.0, 0.0, -hf], (n_t, 1))
             rb = np.tile([0.0, y, ts / 2], (n_t, 1))
@@ -292,11 +271,11 @@ def build_mesh(s, *, rigid_bearings: bool = False) -> Mesh:
         # CA mortar, lumped at the slab nodes over their tributary length
         trib = np.full(n_t, sp)
         trib[0] = trib[-1] = sp / 2
-        km = np.array([0.0, trk["mortar_k_lateral_N_per_m2"],
-                       trk["mortar_k_vertical_N_per_m2"], trk["mortar_k_vertical_N_per_m2"] * ws ** 2 / 12.0,
+        km = np.array([0.0, trk.mortar_k_lateral_N_per_m2,
+                       trk.mortar_k_vertical_N_per_m2, trk.mortar_k_vertical_N_per_m2 * ws ** 2 / 12.0,
                        0.0, 0.0])
-        cm = np.array([0.0, trk["mortar_c_lateral_N_s_per_m2"], trk["mortar_c_vertical_N_s_per_m2"],
-                       trk["mortar_c_vertical_N_s_per_m2"] * ws ** 2 / 12.0, 0.0, 0.0])
+        cm = np.array([0.0, trk.mortar_c_lateral_N_s_per_m2, trk.mortar_c_vertical_N_s_per_m2,
+                       trk.mortar_c_vertical_N_s_per_m2 * ws ** 2 / 12.0, 0.0, 0.0])
         on_bridge = (xs >= -1e-9) & (xs <= Lb + 1e-9)
         ra_slab = np.tile([0.0, 0.0, -ts / 2], (n_t, 1))
         # on the bridge: slab bottom -> deck point of the girder at the same x
@@ -307,12 +286,12 @@ def build_mesh(s, *, rigid_bearings: bool = False) -> Mesh:
                        el.beam_point_matrix(xi, g_len[e]))
         # longitudinally the slab (base plate) slides on the girder: the weak sliding layer replaces the mortar
         km_bridge = km.copy()
-        km_bridge[0] = trk["sliding_layer_k_longitudinal_N_per_m2"]
+        km_bridge[0] = trk.sliding_layer_k_longitudinal_N_per_m2
         links.append(LinkGroup("mortar_bridge", "track", 6 * sl[ib, None] + np.arange(6),
                                el.offset_matrix(ra_slab[ib]), g_dofs[e], Pg,
                                trib[ib, None] * km_bridge, trib[ib, None] * cm))
         # shear keys: at each girder's fixed-bearing end (its start), first slab node on that girder
-        k_key = trk["shear_key_k_longitudinal_N_per_m"]
+        k_key = trk.shear_key_k_longitudinal_N_per_m
         if k_key > 0.0:
             ik = np.array([ib[np.argmax(xs[ib] >= j * Lspan - 1e-9)] for j in range(n_span)])
             ek = np.clip(np.searchsorted(g_x0, xs[ik], side="right") - 1, 0, n_g - 1)
@@ -329,7 +308,7 @@ def build_mesh(s, *, rigid_bearings: bool = False) -> Mesh:
         support_nodes.extend(gnd)
         # longitudinally the approaches stand for the adjoining viaduct spans (the slab slides, no anchor)
         km_app = km.copy()
-        km_app[0] = trk["approach_k_longitudinal_N_per_m2"]
+        km_app[0] = trk.approach_k_longitudinal_N_per_m2
         links.append(LinkGroup("mortar_ground", "track", 6 * sl[ia, None] + np.arange(6),
                                el.offset_matrix(ra_slab[ia]), 6 * gnd[:, None] + np.arange(6),
                                np.broadcast_to(np.eye(6), (len(ia), 6, 6)).copy(),
@@ -342,11 +321,10 @@ def build_mesh(s, *, rigid_bearings: bool = False) -> Mesh:
         lines = tuple(lines)
         info.update({"approach_length_m": app, "fastener_spacing_m": sp, "n_fasteners_per_rail": n_t,
                      "z_rail_m": z_rail, "z_slab_m": z_slab, "z_deck_m": z_deck,
-                     "rail_head_above_axis_m": trk["rail_head_above_axis_m"],
+                     "rail_head_above_axis_m": trk.rail_head_above_axis_m,
                      "track_x_range_m": (float(xs[0]), float(xs[-1])),
                      # what defines the track's local dynamics (the cache key of structure.local_track)
-                     "track_key": repr((s.track.model, sp, sorted(trk.values().items()),
-                                        sorted(rail.values().items())))})
+                     "track_key": repr((track.name, sp, trk, rail))})
     else:
         lines = (deck,)
         info.update({"z_deck_m": z_deck, "track_x_range_m": (0.0, n_span * Lspan)})

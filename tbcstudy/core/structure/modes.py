@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from tbcstudy.core.model.parts import TrackBridge
+from tbcstudy.core.structure.assemble import build_structure
 from tbcstudy.core.structure.mesh import PART_CODE
+from tbcstudy.core.structure.modal import _full, eigen
 
 _DIR = {0: "longitudinal", 1: "lateral", 2: "vertical", 3: "torsion", 4: "rotation", 5: "rotation"}
 
@@ -58,15 +61,12 @@ def describe_mode(structure, phi_full: np.ndarray) -> str:
 
 def structure_modes(structure, n: int = 10):
     """(frequencies_hz (n,), descriptions list[str]) of the n lowest modes of a built structure."""
-    from tbcstudy.core.structure.modal import _full, eigen
-
     om, phf = eigen(structure, n)
     phi = _full(structure, phf)
     return om / (2 * np.pi), [describe_mode(structure, phi[:, k]) for k in range(phi.shape[1])]
 
 
-def bridge_modes(scenario, n: int = 10):
-    """(frequencies_hz ndarray (n,), descriptions list[str]) of the scenario's track-bridge system."""
-    from tbcstudy.core.structure.assemble import build_structure
-
-    return structure_modes(build_structure(scenario), n)
+def bridge_modes(tb: TrackBridge, n: int = 10):
+    """(frequencies_hz ndarray (n,), descriptions list[str]) of the track-bridge system ``tb``
+    (``build_model(scenario).structure``)."""
+    return structure_modes(build_structure(tb), n)

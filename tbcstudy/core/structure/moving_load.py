@@ -13,48 +13,22 @@ import math
 
 import numpy as np
 
-from tbcstudy.core import params
-
-G_M_PER_S2 = 9.80665
-
-
-def hslm_layout(name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Axle offsets behind the first axle (m) and axle loads (N) of HSLM ``name`` ("A1".."A10").
-
-    Layout (see tbcstudy/params/hslm.toml): power car, end coach, N + 1 articulated bogies at spacing D with
-    axle spacing d, end coach, power car, mirror-symmetric.
-    """
-    e = params.get(f"hslm_{name.lower()}", kind="load_model")
-    N, D, d, P = int(e["n_coaches"]), e["coach_length_m"], e["bogie_axle_spacing_m"], e["axle_load_kN"] * 1e3
-    pc = np.asarray(e["power_car_axles_m"], dtype=float)
-    first_end = pc[-1] + e["power_car_to_end_coach_m"]
-    de = e["end_coach_bogie_axle_spacing_m"]
-    end_bogie = np.array([first_end, first_end + de])
-    centre0 = first_end + de / 2.0
-    centres = centre0 + D * np.arange(1, N + 2)
-    art = np.column_stack([centres - d / 2.0, centres + d / 2.0]).ravel()
-    front = np.concatenate([pc, end_bogie, art])
-    rear_centre = centres[-1] + D          # the rear end coach's bogie, D behind the last articulated bogie
-    rear_end = np.array([rear_centre - de / 2.0, rear_centre + de / 2.0])
-    rear_pc = rear_end[-1] + e["power_car_to_end_coach_m"] + (pc - pc[0])
-    x = np.concatenate([front, rear_end, rear_pc])
-    return x - x[0], np.full(x.shape, P)
+from tbcstudy.core.model.build import build_model
+from tbcstudy.core.model.parts import LoadModel, Train
+from tbcstudy.core.structure.assemble import build_structure
+from tbcstudy.core.structure.modal import DEFAULT_CUTOFF_HZ, modal_model, run_moving_forces
 
 
-def train_layout(s) -> tuple[np.ndarray, np.ndarray]:
-    """(offsets behind the first axle in m, axle loads in N) of the scenario's train, first axle first."""
-    from tbcstudy.core import vehicle as veh
-
-    t = s.train
-    if t.model == "moving_loads" and t.hslm is not None:
-        return hslm_layout(t.hslm)
-    if t.model == "moving_loads" and t.axle_loads_kN is not None:
-        return np.asarray(t.axle_positions_m, dtype=float), np.asarray(t.axle_loads_kN, dtype=float) * 1e3
-    # library vehicles: the multibody model's own layout and static axle loads
-    vehicles = tuple(t.vehicles)
-    return -veh.train_layout(vehicles)[1], veh.static_axle_loads_N(vehicles)
+def hslm_layout(load_model: LoadModel) -> tuple[np.ndarray, np.ndarray]:
+    """Axle offsets behind the first axle (m) and axle loads (N) of an HSLM train
+    (``tbcstudy.core.model.build.read_load_model("A1")``; layout in :meth:`LoadModel.axle_layout`)."""
+    return load_model.axle_layout()
 
 
+def train_layout(train: Train) -> tuple[np.ndarray, np.ndarray]:
+    """(offsets behind the first axle in m, axle loads in N) of the train, first axle first: the HSLM layout,
+    the given axle loads, or the library vehicles' own layout and static axle loads."""
+    return np.asarray(train.axle_offsets_m, dtype=float), np.asarray(train.axle_loads_N, dtype=float)
 def resonance_speeds_m_per_s(f1_hz: float, spacing_m: float, orders=(1, 2, 3, 4)) -> np.ndarray:
     """v_i = f1 d / i (verification.md V2; EN 1991-2 v_i = n0 lambda_i)."""
     return np.array([f1_hz * spacing_m / i for i in orders])
@@ -81,21 +55,13 @@ def simulate_moving_loads(scenario, *, ground_acceleration=None, cutoff_hz: floa
     (nt, span, direction = [lateral, vertical]) at each span's midpoint on the girder axis (m, m/s2),
     ``axle_offsets_m``, ``axle_loads_N``, ``frequencies_hz`` (retained modes).
     """
-    from tbcstudy.core.structure.assemble import build_structure
-    from tbcstudy.core.structure.modal import DEFAULT_CUTOFF_HZ, modal_model, run_moving_forces
-
-    s = scenario
-    structure = build_structure(s, rigid_bearings=rigid_bearings)
+    m = build_model(scenario)
+    structure = build_structure(m.structure, rigid_bearings=rigid_bearings)
     model = modal_model(structure, cutoff_hz=DEFAULT_CUTOFF_HZ if cutoff_hz is None else cutoff_hz)
-    offsets, loads = train_layout(s)
-    v = s.train.speed_m_per_s
-    if s.solver.duration_s == "until_train_leaves_bridge":
-        if v <= 0:
-            raise ValueError("train.speed_kmh = 0: give solver.duration_s as a number of seconds")
-        duration = (s.bridge.spans * s.bridge.span_length_m + float(offsets[-1])) / v
-    else:
-        duration = float(s.solver.duration_s)
-    dt = s.solver.dt_s
+    offsets, loads = train_layout(m.train)
+    v = m.train.speed_m_per_s
+    duration = m.duration_s
+    dt = m.dt_s
     nt = int(math.ceil(duration / dt - 1e-9)) + 1
     time = np.arange(nt) * dt
     ag = None
