@@ -3,8 +3,10 @@
 import numpy as np
 
 import tbcstudy
+from tbcstudy.core.model.build import build_model, read_cars
 from tbcstudy.core.structure.moving_load import train_layout
-from tbcstudy.core.vehicle import static_axle_loads_N, train_axle_offsets
+from tbcstudy.core.vehicle import static_axle_loads_N
+from tbcstudy.core.vehicle import train_layout as vehicle_layout
 
 SCENARIO = {
     "train": {"model": "moving_loads", "axle_loads_kN": [170.0, 170.0], "axle_positions_m": [0.0, 3.0],
@@ -33,6 +35,8 @@ def test_moving_load_run_has_bridge_variables_with_cf_attributes_and_provenance(
 
 def test_library_train_layout_is_the_multibody_layout():
     s = tbcstudy.load_scenario({"train": {"model": "moving_loads", "vehicles": ["ice3_motor", "ice3_trailer"]}})
-    offsets, loads = train_layout(s)
-    np.testing.assert_allclose(offsets, train_axle_offsets(s))
-    np.testing.assert_allclose(loads, static_axle_loads_N(("ice3_motor", "ice3_trailer")))
+    offsets, loads = train_layout(build_model(s).train)
+    cars = read_cars(("ice3_motor", "ice3_trailer"))
+    np.testing.assert_array_equal(offsets, -vehicle_layout(cars)[1])
+    np.testing.assert_allclose(offsets, s.axle_offsets_m)
+    np.testing.assert_allclose(loads, static_axle_loads_N(cars))

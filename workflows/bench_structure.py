@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tbcstudy.core.model.build import build_model
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -55,7 +57,7 @@ def main(argv=None) -> int:
     print(f"n_modes: {m.n_modes} 1")
     print(f"modal_cutoff: {m.cutoff_hz:.1f} Hz")
 
-    offsets, _ = S.train_layout(s)
+    offsets, _ = S.train_layout(build_model(s).train)
     x0 = -np.repeat(offsets, 2) + 0.0
     rail = np.tile([0, 1], len(offsets)).astype(np.int64)
     zoff = np.full(len(x0), st.info.get("rail_head_above_axis_m", 0.0))

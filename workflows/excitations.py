@@ -15,6 +15,8 @@ from pathlib import Path
 
 import matplotlib
 
+from tbcstudy.core.model.build import read_irregularity_psd
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
@@ -60,7 +62,7 @@ def irregularity_figure(out: Path, smoke: bool) -> dict[str, float]:
     fig, axes = plt.subplots(2, 4, figsize=(15, 7))
     summary = {}
     for row, name in zip(axes, ("german_low", "german_high"), strict=True):
-        psd = irr.GermanPSD.from_library(name)
+        psd = read_irregularity_psd(name)
         est = 0.0
         var = 0.0
         for seed in range(n_seeds):

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tbcstudy.core.model.build import build_model, read_load_model
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -32,7 +34,7 @@ def sweep(trains, speeds_kmh, *, track="none", dt=1e-3, damping=None):
     if damping is not None:
         base["bridge"] = {"damping_ratio": damping}
     s0 = load_scenario(base)
-    f, desc = S.bridge_modes(s0, n=30)
+    f, desc = S.bridge_modes(build_model(s0).structure, n=30)
     f1 = float(f[desc.index("girder vertical bending 1")])
     out = {"f1_hz": f1, "deflection": {}, "acceleration": {}, "resonance_kmh": {}}
     for name in trains:
@@ -42,7 +44,7 @@ def sweep(trains, speeds_kmh, *, track="none", dt=1e-3, damping=None):
             r = S.simulate_moving_loads(s, cutoff_hz=40.0, acceleration_cutoff_hz=30.0)
             defl.append(np.max(np.abs(r["bridge_displacement"][:, :, 1])))
             acc.append(np.max(np.abs(r["bridge_acceleration"][:, :, 1])))
-        D = S.hslm_layout(name)[0]
+        D = S.hslm_layout(read_load_model(name))[0]
         D = float(np.median(np.diff(0.5 * (D[6:-6:2] + D[7:-6:2]))))
         out["deflection"][name] = np.array(defl)
         out["acceleration"][name] = np.array(acc)

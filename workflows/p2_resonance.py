@@ -17,6 +17,8 @@ from pathlib import Path
 
 import matplotlib
 
+from tbcstudy.core.model.build import build_model
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
@@ -65,7 +67,7 @@ def run(smoke: bool, out: Path) -> dict[str, float]:
     s = tbcstudy.load_scenario(HERE / "configs" / "sec43.toml", **over)
     std_td, f_td, S_td = time_domain(s)
     std_rigid, f_rg, S_rg = time_domain(s.replace(**{"track.local_dynamics": False}))
-    st = build_structure(s)
+    st = build_structure(build_model(s).structure)
     f_fd = np.arange(1.0, 150.0, 2.0 if smoke else 0.5)
     x_first = (s.bridge.spans // 2 + 0.5) * s.bridge.span_length_m + 12.0     # car centred near midspan
     S_fd = wheel_load_psd(s, st, x_first, f_fd, head_offset_m=st.mesh.info["rail_head_above_axis_m"])

@@ -22,13 +22,13 @@ from pathlib import Path
 
 import matplotlib
 
+from tbcstudy.core.model.build import build_model, read_track
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import tbcstudy  # noqa: E402
-from tbcstudy.core import params  # noqa: E402
-from tbcstudy.core.simulate import local_poles  # noqa: E402
 from tbcstudy.core.structure.assemble import build_structure  # noqa: E402
 from tbcstudy.core.structure.local_track import (  # noqa: E402
     _reference_x,
@@ -46,10 +46,10 @@ DIRECTIONS = ("lateral", "vertical")
 
 def receptances(scenario, freqs_hz):
     """(x_ref, full, coupled, modal-only) receptances (n_f, 2 positions, 2 directions) at the rail head."""
-    st = build_structure(scenario)
+    st = build_structure(build_model(scenario).structure)
     modal = modal_model(st)
-    trk = params.get(scenario.track.model, kind="track")
-    local = local_track_model(st, poles=local_poles(trk), half_window_m=trk["local_half_window_m"])
+    trk = read_track(scenario.track.model)
+    local = local_track_model(st, poles=trk.local_poles, half_window_m=trk.local_half_window_m)
     x = _reference_x(st)
     xi = [p for p, _ in POSITIONS]
     h = st.mesh.info["rail_head_above_axis_m"]

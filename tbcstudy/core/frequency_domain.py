@@ -23,8 +23,8 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from tbcstudy.core import vehicle as veh
-from tbcstudy.core.model.build import build_model
 from tbcstudy.core.excitation.irregularity import wavenumber_band
+from tbcstudy.core.model.build import build_model
 from tbcstudy.core.structure.coupling import fe_point_matrix
 
 __all__ = ["fe_receptance_matrix", "wheel_load_psd"]

@@ -57,7 +57,7 @@ from tbcstudy.core.integrate.coupled import (
 from tbcstudy.core.integrate.loop import LinearSystem, integrate
 from tbcstudy.core.integrate.schemes import scheme_from_name
 from tbcstudy.core.model.build import build_model
-from tbcstudy.core.model.parts import Model, Outputs, Track, TrackBridge, Train
+from tbcstudy.core.model.parts import Model, Outputs, TrackBridge, Train
 from tbcstudy.core.structure.assemble import build_structure
 from tbcstudy.core.structure.local_track import LocalTrack, local_track_model
 from tbcstudy.core.structure.modal import DEFAULT_CUTOFF_HZ, modal_model, newmark_coefficients, point_rows
@@ -146,11 +146,6 @@ def simply_supported_rail_modes(n_span: int, span_m: float, EI_vertical_N_m2: fl
                 m += 1
     return RailModes(omega, np.full(n_m, float(zeta)), gamma, table, 0.0, float(dx_m), mid,
                      {"kind": "simply_supported", "n_modes": n_m})
-
-
-def local_poles(track: Track) -> dict:
-    """The library's starting poles of the local track model: {direction: (f_hz, zeta)}."""
-    return track.properties.local_poles
 
 
 def rail_modes(scenario, *, cutoff_hz: float | None = None, dx_m: float = RAIL_TABLE_DX_M,

@@ -2,8 +2,10 @@
 
 import dataclasses
 
+import numpy as np
 import pytest
 
+from tbcstudy.core.excitation.records import write_at2
 from tbcstudy.core.model.scenario import (
     Scenario,
     ScenarioError,
@@ -153,8 +155,11 @@ def test_invalid_toml_is_reported_with_the_file(tmp_path):
 
 
 def test_record_file_as_one_string_applies_to_every_component(tmp_path):
-    rec = tmp_path / "x.AT2"
-    rec.write_text("dummy")
+    # the model is built at load, so the record must parse (a dummy file is an error naming the key path)
+    (tmp_path / "bad.AT2").write_text("dummy")
+    with pytest.raises(ScenarioError, match=r"earthquake\.record_file\.longitudinal"):
+        load_scenario({"earthquake": {"model": "record", "record_file": str(tmp_path / "bad.AT2")}})
+    rec = write_at2(tmp_path / "x.AT2", np.sin(np.arange(200) * 0.1), 0.01)
     s = load_scenario({"earthquake": {"model": "record", "record_file": str(rec)}})
     assert dict(s.earthquake.record_file) == {c: str(rec) for c in ("longitudinal", "lateral", "vertical")}
 

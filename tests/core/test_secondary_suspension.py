@@ -5,18 +5,18 @@ import math
 import numpy as np
 import pytest
 
-from tbcstudy.core import params
 from tbcstudy.core import vehicle as veh
 from tbcstudy.core.integrate.stops import bump_stop_forces, bump_stop_jacobian
+from tbcstudy.core.model.build import read_car, read_cars
 
 CARS = ("ice3_motor", "ice3_trailer")
 
 
 @pytest.mark.parametrize("car", CARS)
 def test_bump_stop_law_passes_through_the_library_table_points(car):
-    e = params.get(car)
-    x = e["bump_stop_table_displacement_m"]
-    f = e["bump_stop_table_force_N"]
+    e = read_car(car)
+    x = e.bump_stop_table_displacement_m
+    f = e.bump_stop_table_force_N
     prm = np.array([1.0, *veh.bump_stop_law(e)])
     for xi, fi in zip(x, f, strict=True):
         for sign in (1.0, -1.0):
@@ -26,9 +26,9 @@ def test_bump_stop_law_passes_through_the_library_table_points(car):
 
 @pytest.mark.parametrize("car", CARS)
 def test_bump_stop_is_open_inside_the_clearance_and_c1_at_first_contact(car):
-    e = params.get(car)
+    e = read_car(car)
     prm = np.array([1.0, *veh.bump_stop_law(e)])
-    c = e["bump_stop_clearance_m"]
+    c = e.bump_stop_clearance_m
     for d in (0.0, 0.5 * c, -0.999 * c, c):
         assert veh.bump_stop_force(d, prm) == (0.0, 0.0)
     # force and stiffness both tend to zero as the stop closes (no stiffness jump for Newton)
@@ -41,17 +41,17 @@ def test_bump_stop_is_open_inside_the_clearance_and_c1_at_first_contact(car):
 
 
 def test_disabled_bump_stop_gives_no_force_at_any_displacement():
-    e = params.get("ice3_motor")
+    e = read_car("ice3_motor")
     prm = np.array([0.0, *veh.bump_stop_law(e)])
     assert veh.bump_stop_force(0.1, prm) == (0.0, 0.0)
 
 
 def test_stop_displacement_vanishes_for_rigid_motions_of_car_body_and_bogies():
-    train = veh.build_train(("ice3_motor", "ice3_trailer"))
+    train = veh.build_train(read_cars(("ice3_motor", "ice3_trailer")))
     stops = veh.bump_stops(train)
     assert stops.n_stops == 4
     for off, name in zip(train.car_offsets, train.vehicles, strict=True):
-        g = veh.car_geometry(params.get(name))
+        g = veh.car_geometry(read_car(name))
         for theta in ((1e-3, 0.0, 0.0), (0.0, 0.0, 1e-3)):
             u = np.zeros(train.n_dof)
             th = np.asarray(theta)
@@ -69,7 +69,7 @@ def test_stop_displacement_vanishes_for_rigid_motions_of_car_body_and_bogies():
 
 
 def test_compiled_stop_forces_match_the_law_and_their_jacobian_matches_finite_differences():
-    train = veh.build_train(("ice3_motor", "ice3_trailer"))
+    train = veh.build_train(read_cars(("ice3_motor", "ice3_trailer")))
     stops = veh.bump_stops(train)
     rng = np.random.default_rng(3)
     u = rng.normal(scale=1e-3, size=train.n_dof)
@@ -103,7 +103,7 @@ def test_compiled_stop_forces_match_the_law_and_their_jacobian_matches_finite_di
 
 
 def test_stop_stiffness_stays_inside_one_cars_block_of_the_newton_matrix():
-    train = veh.build_train(("ice3_motor", "ice3_trailer", "ice3_motor"))
+    train = veh.build_train(read_cars(("ice3_motor", "ice3_trailer", "ice3_motor")))
     stops = veh.bump_stops(train)
     blocks = stops.dofs // veh.DOF_PER_CAR
     assert (blocks == blocks[:, :1]).all()
@@ -111,14 +111,14 @@ def test_stop_stiffness_stays_inside_one_cars_block_of_the_newton_matrix():
 
 @pytest.mark.parametrize("car", CARS)
 def test_pendulum_stiffness_is_the_car_body_weight_over_the_pendulum_length(car):
-    e = params.get(car)
+    e = read_car(car)
     _, _, k_on = veh.car_matrices(e, secondary_pendulum=True)
     _, _, k_off = veh.car_matrices(e, secondary_pendulum=False)
     dk = k_on - k_off
-    weight = e["car_body_mass_kg"] * veh.G_M_PER_S2
+    weight = e.car_body_mass_kg * veh.G_M_PER_S2
     # four air springs, each W/4 over L_p, laterally and longitudinally on the car body's translation
     for dof in (0, 1):
-        assert dk[veh.CARBODY + dof, veh.CARBODY + dof] == pytest.approx(weight / e["secondary_pendulum_length_m"])
+        assert dk[veh.CARBODY + dof, veh.CARBODY + dof] == pytest.approx(weight / e.secondary_pendulum_length_m)
     # no vertical term: bounce and the static wheel loads are unchanged
     assert dk[veh.CARBODY + 2, veh.CARBODY + 2] == 0.0
     np.testing.assert_allclose(dk[:, 2], 0.0, atol=1e-9 * np.abs(k_on).max())
@@ -126,8 +126,8 @@ def test_pendulum_stiffness_is_the_car_body_weight_over_the_pendulum_length(car)
 
 @pytest.mark.parametrize("car", CARS)
 def test_pendulum_stiffness_raises_the_car_body_upper_sway_and_yaw_frequencies(car):
-    f_on, n_on = veh.car_modes(car, secondary_pendulum=True)
-    f_off, n_off = veh.car_modes(car, secondary_pendulum=False)
+    f_on, n_on = veh.car_modes(read_car(car), secondary_pendulum=True)
+    f_off, n_off = veh.car_modes(read_car(car), secondary_pendulum=False)
     for name in ("car-body yaw", "car-body upper sway (roll-lateral)"):
         assert f_on[n_on.index(name)] > 1.2 * f_off[n_off.index(name)]
     assert f_on[n_on.index("car-body bounce")] == pytest.approx(f_off[n_off.index("car-body bounce")], rel=1e-9)
@@ -136,7 +136,7 @@ def test_pendulum_stiffness_raises_the_car_body_upper_sway_and_yaw_frequencies(c
 @pytest.mark.parametrize("car", CARS)
 def test_car_body_cg_height_above_the_rail_is_the_sourced_1712_mm(car):
     # h1 is inferred from H-CRH6's CG height 1.712 m above the rail (vehicles.toml)
-    e = params.get(car)
-    height = e["wheel_radius_m"] + e["h3_m"] + e["h2_m"] + e["h1_m"]
+    e = read_car(car)
+    height = e.wheel_radius_m + e.h3_m + e.h2_m + e.h1_m
     assert height == pytest.approx(1.712, abs=1e-9)
-    assert math.isclose(-veh.car_geometry(e).wheelset_z + e["wheel_radius_m"], height)
+    assert math.isclose(-veh.car_geometry(e).wheelset_z + e.wheel_radius_m, height)

@@ -13,6 +13,7 @@ import scipy.sparse.linalg as spla
 
 import tbcstudy
 from tbcstudy.core import params
+from tbcstudy.core.model.build import build_model
 from tbcstudy.core.structure import build_structure, fe_point_matrix
 from tbcstudy.core.structure.mesh import build_mesh
 
@@ -27,10 +28,10 @@ def _girder():
 
 def test_rigid_bearing_supports_act_at_the_girder_axis():
     s = tbcstudy.load_scenario(SCENARIO)
-    mesh = build_mesh(s)
+    mesh = build_mesh(build_model(s).structure)
     assert mesh.info["rigid_bearings"] and mesh.info["bearing_below_axis_m"] == 0.0
     # the default bearings stay centroid_to_bearing_m below the axis
-    default = build_mesh(s.replace(**{"bridge.bearing": "bearing_32m_hsr"}))
+    default = build_mesh(build_model(s.replace(**{"bridge.bearing": "bearing_32m_hsr"})).structure)
     assert default.info["bearing_below_axis_m"] > 1.0
 
 
@@ -49,7 +50,7 @@ def test_midspan_static_deflection_of_the_textbook_beam_scenario_matches_PL3_ove
     s = tbcstudy.load_scenario(SCENARIO)
     E, I, _ = _girder()
     L = s.bridge.span_length_m
-    st = build_structure(s)
+    st = build_structure(build_model(s).structure)
     P = 1.0e5
     # half the force on each running point (y = +/- gauge/2 on the deck): no net torsion
     N = fe_point_matrix(st, [L / 2, L / 2], [0, 1])
@@ -60,7 +61,7 @@ def test_midspan_static_deflection_of_the_textbook_beam_scenario_matches_PL3_ove
     ref = -P * L ** 3 / (48.0 * E * I)
     assert abs(w / ref - 1.0) < TOLERANCE, (w, ref)
     # the library bearings (springs under the webs, below the axis) are measurably softer than the textbook case
-    soft = build_structure(s.replace(**{"bridge.bearing": "bearing_32m_hsr"}))
+    soft = build_structure(build_model(s.replace(**{"bridge.bearing": "bearing_32m_hsr"})).structure)
     u2 = np.zeros(soft.n_dof)
     N2 = fe_point_matrix(soft, [L / 2, L / 2], [0, 1])
     u2[soft.free] = spla.spsolve(soft.sub(soft.K).tocsc(), (N2.T @ F)[soft.free])

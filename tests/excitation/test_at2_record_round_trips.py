@@ -6,8 +6,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tbcstudy.core.excitation import ground_motion as gm
 from tbcstudy.core.excitation import records
+from tbcstudy.core.model.build import build_model
 from tbcstudy.core.model.scenario import ScenarioError
 
 
@@ -52,7 +52,7 @@ def test_record_scenario_is_scaled_to_the_requested_pga(tmp_path, make_scenario)
     s = make_scenario(earthquake={"model": "record", "record_file": {"lateral": str(lat), "vertical": str(ver)},
                                   "record_unit": "m/s2", "start": 0.25},
                       solver={"duration_s": 16.0})
-    m = gm.ground_motion_for(s)
+    m = build_model(s).ground_motion()
     peak = np.abs(m.acceleration).max(axis=0)
     np.testing.assert_allclose(peak[1:], [0.41 * 9.80665, 0.17 * 9.80665], rtol=1e-12)
     assert peak[0] == 0.0  # no longitudinal file
@@ -66,12 +66,12 @@ def test_record_scenario_is_scaled_to_the_requested_pga(tmp_path, make_scenario)
     broken = dataclasses.replace(s, earthquake=dataclasses.replace(
         s.earthquake, record_file={"lateral": str(tmp_path / "missing.AT2")}))
     with pytest.raises(ScenarioError, match=r"earthquake\.record_file\.lateral.*missing\.AT2"):
-        gm.validate_excitation_inputs(broken)
+        build_model(broken)
     junk = tmp_path / "junk.AT2"
     junk.write_text("not\na\nrecord\nat all\n1.0 2.0\n")
     broken = dataclasses.replace(s, earthquake=dataclasses.replace(s.earthquake, record_file={"lateral": str(junk)}))
     with pytest.raises(ScenarioError, match=r"earthquake\.record_file\.lateral.*NPTS"):
-        gm.ground_motion_for(broken)
+        build_model(broken).ground_motion()
     none = dataclasses.replace(s, earthquake=dataclasses.replace(s.earthquake, record_file=None))
     with pytest.raises(ScenarioError, match=r"earthquake\.record_file"):
-        gm.validate_excitation_inputs(none)
+        build_model(none)

@@ -3,7 +3,7 @@
 import numpy as np
 
 from tbcstudy.core.excitation import ground_motion as gm
-from tbcstudy.core.excitation import irregularity as irr
+from tbcstudy.core.model.build import build_model
 from tbcstudy.data import excitation, schema
 
 
@@ -14,7 +14,7 @@ def test_irregularity_dataset_follows_schema(make_scenario):
         sp = schema.spec(name)
         assert ds[name].dims == sp.dims and ds[name].attrs == sp.attrs()
     assert list(ds.rail.values) == ["left", "right"] and ds.x.attrs["units"] == "m"
-    p = irr.irregularity_profile(s)
+    p = build_model(s).irregularity.profile()
     np.testing.assert_array_equal(ds.vertical.values, p.table[:, :2])
     np.testing.assert_array_equal(ds.x.values, p.x)
 
@@ -27,4 +27,4 @@ def test_ground_motion_dataset_follows_schema(make_scenario):
         assert ds[name].dims == sp.dims and ds[name].attrs == sp.attrs()
     assert list(ds.component.values) == list(gm.COMPONENTS)
     np.testing.assert_array_equal(ds.time.values, s.time_axis())
-    np.testing.assert_array_equal(ds.acceleration.values, gm.ground_motion_for(s).acceleration)
+    np.testing.assert_array_equal(ds.acceleration.values, build_model(s).ground_motion().acceleration)

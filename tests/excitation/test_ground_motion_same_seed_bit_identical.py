@@ -4,8 +4,10 @@ independent streams; the earthquake start shifts the record without changing it.
 import numpy as np
 
 from tbcstudy.core.excitation import ground_motion as gm
+from tbcstudy.core.model.build import build_model, read_envelope
 
-KW = {"omega_g": 15.71, "zeta_g": 0.72, "omega_f_ratio": 0.1, "pga_g": (0.41, 0.41, 0.17), "duration_s": 20.0}
+KW = {"omega_g": 15.71, "zeta_g": 0.72, "omega_f_ratio": 0.1, "pga_g": (0.41, 0.41, 0.17), "duration_s": 20.0,
+      "constants": read_envelope()}
 
 
 def test_ground_motion_same_seed_bit_identical():
@@ -22,9 +24,9 @@ def test_ground_motion_same_seed_bit_identical():
 
 def test_scenario_ground_motion_is_deterministic(make_scenario):
     s = make_scenario()
-    a, b = gm.ground_motion_for(s), gm.ground_motion_for(s)
+    a, b = build_model(s).ground_motion(), build_model(s).ground_motion()
     assert np.array_equal(a.acceleration, b.acceleration)
-    c = gm.ground_motion_for(s.replace(**{"earthquake.seed": 6}))
+    c = build_model(s.replace(**{"earthquake.seed": 6})).ground_motion()
     assert not np.array_equal(a.acceleration, c.acceleration)
 
 

@@ -11,6 +11,7 @@ import pytest
 from scipy import signal
 
 from tbcstudy.core.excitation import ground_motion as gm
+from tbcstudy.core.model.build import read_site
 
 DT = 0.01
 N = 12000
@@ -18,8 +19,8 @@ N = 12000
 
 @pytest.mark.parametrize("site", ["I", "II", "III", "IV"])
 def test_ground_motion_welch_psd_matches_clough_penzien(site):
-    horizontal = gm.CloughPenzien.for_site(site, omega_f_ratio=0.1)
-    vertical = gm.CloughPenzien.for_site(site, omega_f_ratio=0.1, S0_m2_per_s3=0.218)
+    horizontal = gm.CloughPenzien.for_site(read_site(site), omega_f_ratio=0.1)
+    vertical = gm.CloughPenzien.for_site(read_site(site), omega_f_ratio=0.1, S0_m2_per_s3=0.218)
     for model in (horizontal, vertical):
         est = 0.0
         for seed in range(200):
@@ -34,7 +35,7 @@ def test_ground_motion_welch_psd_matches_clough_penzien(site):
 
 
 def test_stationary_variance_equals_band_integral():
-    model = gm.CloughPenzien.for_site("II", 0.15)
+    model = gm.CloughPenzien.for_site(read_site("II"), 0.15)
     top = 2 * np.pi * 30.0
     x = gm.stationary_samples(model, N, DT, np.random.default_rng(3), cutoff_rad_per_s=top, n_samples=200)
     assert x.var(axis=-1).mean() == pytest.approx(model.band_variance((0.0, top)), rel=0.03)

@@ -5,11 +5,12 @@ import pytest
 from scipy import signal
 
 from tbcstudy.core.excitation import irregularity as irr
+from tbcstudy.core.model.build import build_model, read_irregularity_psd
 
 
 @pytest.fixture(scope="module")
 def profile():
-    psd = irr.GermanPSD.from_library("german_low")
+    psd = read_irregularity_psd("german_low")
     return irr.make_profile(psd, (1.0, 80.0), -100.0, 400.0, 0.025, 11, name="german_low")
 
 
@@ -48,7 +49,7 @@ def test_numba_kernel_matches_numpy_interpolation_and_grid_values(profile):
 
 
 def test_irregularity_same_seed_identical_different_seed_differs():
-    psd = irr.GermanPSD.from_library("german_high")
+    psd = read_irregularity_psd("german_high")
     a = irr.make_profile(psd, (1.0, 80.0), -50.0, 300.0, 0.05, 4)
     b = irr.make_profile(psd, (1.0, 80.0), -50.0, 300.0, 0.05, 4)
     c = irr.make_profile(psd, (1.0, 80.0), -50.0, 300.0, 0.05, 5)
@@ -61,7 +62,7 @@ def test_irregularity_same_seed_identical_different_seed_differs():
 def test_welch_psd_of_synthesized_profile_matches_target():
     # seed Fig. 7 check, averaged over 100 seeds: within 10 % between 2 and 60 m wavelength (measured <= 6.5 %;
     # 100 seeds x ~14 segments of 205 m give a ~3 % standard error per bin)
-    psd = irr.GermanPSD.from_library("german_low")
+    psd = read_irregularity_psd("german_low")
     band = irr.wavenumber_band((1.0, 80.0))
     dx = 0.1
     est = 0.0
@@ -79,21 +80,21 @@ def test_welch_psd_of_synthesized_profile_matches_target():
 
 def test_scenario_profile_covers_the_whole_run(make_scenario):
     s = make_scenario()
-    p = irr.irregularity_profile(s)
+    p = build_model(s).irregularity.profile()
     assert p.x0_m <= -s.train_length_m - 49.999
     assert p.x_end_m >= s.bridge.spans * s.bridge.span_length_m + s.train_length_m
     assert p.x_end_m >= s.train.speed_m_per_s * s.duration()
     assert p.seed == 3 and p.name == "german_low"
-    flat = irr.irregularity_profile(make_scenario(track={"irregularity": "none"}))
+    flat = build_model(make_scenario(track={"irregularity": "none"})).irregularity.profile()
     assert not np.any(flat.table)
-    longer = irr.irregularity_profile(make_scenario(track={"approach_length_m": 300.0}))
+    longer = build_model(make_scenario(track={"approach_length_m": 300.0})).irregularity.profile()
     assert longer.x0_m == -300.0
 
 
 def test_profile_at_a_given_x_does_not_depend_on_the_extent():
     # the realisation is a function of x (phases fixed by seed, dx and the FFT period), so a longer approach
     # or another span count reads the same track where the two overlap
-    psd = irr.GermanPSD.from_library("german_low")
+    psd = read_irregularity_psd("german_low")
     a = irr.make_profile(psd, (1.0, 80.0), -100.0, 400.0, 0.025, 2)
     b = irr.make_profile(psd, (1.0, 80.0), -300.0, 900.0, 0.025, 2)
     x = np.linspace(-90.0, 290.0, 777)

@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 
 from tbcstudy.core.excitation import irregularity as irr
+from tbcstudy.core.model.build import read_irregularity_psd
 
 BAND = irr.wavenumber_band((1.0, 80.0))
 
 
 @pytest.mark.parametrize("name", ["german_low", "german_high"])
 def test_irregularity_variance_matches_band_integral(name):
-    psd = irr.GermanPSD.from_library(name)
+    psd = read_irregularity_psd(name)
     target = np.array([psd.band_variance(c, BAND) for c in irr.COMPONENTS])
     var = np.array([irr.synthesize_components(psd, BAND, 1000.0, 0.1, seed).var(axis=-1) for seed in range(200)])
     ratio = var.mean(axis=0) / target
@@ -26,11 +27,11 @@ def test_irregularity_variance_matches_band_integral(name):
 
 def test_irregularity_rms_matches_verification_reference_values():
     # verification.md V9: one-sided sigma^2 = integral S dOmega, low interference 1-80 m
-    psd = irr.GermanPSD.from_library("german_low")
+    psd = read_irregularity_psd("german_low")
     rms = {c: np.sqrt(psd.band_variance(c, BAND)) for c in irr.COMPONENTS}
     np.testing.assert_allclose([rms["vertical_profile"], rms["alignment"], rms["cross_level"], rms["gauge"]],
                                [2.07e-3, 1.50e-3, 1.17e-3, 0.32e-3], rtol=0.01)
-    high = irr.GermanPSD.from_library("german_high")
+    high = read_irregularity_psd("german_high")
     np.testing.assert_allclose([np.sqrt(high.band_variance("vertical_profile", BAND)),
                                 np.sqrt(high.band_variance("alignment", BAND))], [3.39e-3, 2.56e-3], rtol=0.01)
     assert np.sqrt(psd.band_variance("vertical_profile", irr.wavenumber_band((2.0, 120.0)))) == \
@@ -39,7 +40,7 @@ def test_irregularity_rms_matches_verification_reference_values():
 
 def test_full_period_sample_variance_equals_line_power_sum_exactly():
     # Parseval on the FFT grid: a sample spanning the whole period has exactly the summed line powers
-    psd = irr.GermanPSD.from_library("german_low")
+    psd = read_irregularity_psd("german_low")
     n_period = 2 ** 15
     dx = 0.1
     powers = irr.spectral.line_powers(psd.vertical_profile, BAND, 2 * np.pi / (n_period * dx), n_period // 2)

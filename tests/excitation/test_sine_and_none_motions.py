@@ -5,15 +5,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tbcstudy.core.excitation import ground_motion as gm
-from tbcstudy.core.excitation import irregularity as irr
+from tbcstudy.core.model.build import build_model
 from tbcstudy.core.model.scenario import ScenarioError
 
 
 def test_sine_motion_matches_closed_form(make_scenario):
     s = make_scenario(earthquake={"model": "sine", "sine_frequency_hz": 0.8, "sine_amplitude_m": 0.105,
                                   "sine_direction": "lateral", "start": 0.5})
-    m = gm.ground_motion_for(s)
+    m = build_model(s).ground_motion()
     w = 2 * np.pi * 0.8
     tau = m.t_s - 0.5
     on = tau >= 0
@@ -27,21 +26,21 @@ def test_sine_motion_matches_closed_form(make_scenario):
 
 
 def test_no_earthquake_is_zero(make_scenario):
-    m = gm.ground_motion_for(make_scenario(earthquake={"model": "none"}))
+    m = build_model(make_scenario(earthquake={"model": "none"})).ground_motion()
     assert m.acceleration.shape == (30001, 3) and not np.any(m.acceleration) and not np.any(m.displacement)
 
 
 def test_validation_names_the_key_path(make_scenario):
     s = make_scenario()
-    bad = dataclasses.replace(s, earthquake=dataclasses.replace(s.earthquake, omega_f_ratio=0.3))
+    # a section is checked when it is constructed, the model's library rules when the model is built
     with pytest.raises(ScenarioError, match=r"earthquake\.omega_f_ratio = 0\.3"):
-        gm.ground_motion_for(bad)
-    bad = dataclasses.replace(s, track=dataclasses.replace(s.track, irregularity="german_medium"))
+        dataclasses.replace(s.earthquake, omega_f_ratio=0.3)
+    with pytest.raises(ScenarioError, match=r"earthquake\.omega_f_ratio = 0\.3"):
+        make_scenario(earthquake={"omega_f_ratio": 0.3})
     with pytest.raises(ScenarioError, match=r"track\.irregularity = 'german_medium'.*german_low"):
-        gm.validate_excitation_inputs(bad)
-    with pytest.raises(ScenarioError, match=r"track\.irregularity = 'german_medium'"):
-        irr.irregularity_profile(bad)
-    gm.validate_excitation_inputs(bad, ("earthquake",))  # the earthquake part alone is fine
+        dataclasses.replace(s.track, irregularity="german_medium")
     bad = dataclasses.replace(s, track=dataclasses.replace(s.track, irregularity_wavelength_m=(0.05, 80.0)))
     with pytest.raises(ScenarioError, match=r"track\.irregularity_wavelength_m"):
-        gm.validate_excitation_inputs(bad)
+        build_model(bad)
+    with pytest.raises(ScenarioError, match=r"track\.irregularity_wavelength_m"):
+        make_scenario(track={"irregularity_wavelength_m": [0.05, 80.0]})

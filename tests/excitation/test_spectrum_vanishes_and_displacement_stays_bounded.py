@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from tbcstudy.core.excitation import ground_motion as gm
+from tbcstudy.core.model.build import read_envelope, read_site
 
 
 @pytest.mark.parametrize("site", ["I", "II", "III", "IV"])
 def test_clough_penzien_spectrum_vanishes_like_omega4_at_zero(site):
-    m = gm.CloughPenzien.for_site(site, 0.1)
+    m = gm.CloughPenzien.for_site(read_site(site), 0.1)
     assert m.psd(0.0) == 0.0
     w = np.array([1e-4, 1e-3, 1e-2])
     ratio = m.psd(w) / w ** 4
@@ -21,7 +22,7 @@ def test_clough_penzien_spectrum_vanishes_like_omega4_at_zero(site):
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_baseline_corrected_displacement_stays_bounded(seed):
     kw = {"omega_g": 15.71, "zeta_g": 0.72, "omega_f_ratio": 0.1, "pga_m_per_s2": [4.0, 4.0, 1.7],
-          "dt_s": 0.002, "duration_s": 20.0, "seed": seed}
+          "dt_s": 0.002, "duration_s": 20.0, "seed": seed, "constants": read_envelope()}
     rec = gm.clough_penzien_record(**kw)
     raw = gm.clough_penzien_record(**kw, baseline=False)
     d, v = rec.displacement, rec.velocity
@@ -40,5 +41,5 @@ def test_baseline_corrected_displacement_stays_bounded(seed):
 
 def test_correction_keeps_the_motion_starting_from_rest():
     rec = gm.clough_penzien_record(omega_g=11.42, zeta_g=0.8, omega_f_ratio=0.2, pga_m_per_s2=[3.0, 3.0, 1.0],
-                                   dt_s=0.005, duration_s=20.0, seed=4)
+                                   dt_s=0.005, duration_s=20.0, seed=4, constants=read_envelope())
     assert np.all(rec.acceleration[0] == 0.0) and np.all(rec.velocity[0] == 0.0)

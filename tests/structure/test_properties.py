@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import tbcstudy.core.structure as S
+from tbcstudy.core.model.build import build_model, read_load_model
 from tbcstudy.core.model.scenario import load_scenario
 from tbcstudy.core.structure import elements as el
 
@@ -27,7 +28,7 @@ def test_beam_element_matrices_are_symmetric_with_six_rigid_body_modes():
 
 
 def test_global_stiffness_and_mass_are_symmetric(sec44):
-    st = S.build_structure(sec44)
+    st = S.build_structure(build_model(sec44).structure)
     assert _rel_asym(st.K) < 1e-14
     assert _rel_asym(st.M) < 1e-14
     assert _rel_asym(st.C) < 1e-14
@@ -36,7 +37,7 @@ def test_global_stiffness_and_mass_are_symmetric(sec44):
 
 def test_modal_interpolation_and_scatter_are_exact_transposes(small_track):
     # <interpolate(q), F> == <q, scatter(F)> to round-off, for random positions on both rails (incl. off-line)
-    st = S.build_structure(small_track)
+    st = S.build_structure(build_model(small_track).structure)
     m = S.modal_model(st)
     rng = np.random.default_rng(1)
     x = rng.uniform(-30.0, 70.0, 64)
@@ -51,7 +52,7 @@ def test_modal_interpolation_and_scatter_are_exact_transposes(small_track):
 
 
 def test_fe_interpolation_is_the_transpose_of_the_fe_load_vector(small_track):
-    st = S.build_structure(small_track)
+    st = S.build_structure(build_model(small_track).structure)
     rng = np.random.default_rng(2)
     x = rng.uniform(-20.0, 50.0, 16)
     N = S.fe_point_matrix(st, x, rng.integers(0, 2, 16))
@@ -63,7 +64,7 @@ def test_fe_interpolation_is_the_transpose_of_the_fe_load_vector(small_track):
 def test_modal_interpolation_matches_fe_interpolation_of_the_mode_shapes(small_track):
     from tbcstudy.core.structure.modal import _full, eigen
 
-    st = S.build_structure(small_track)
+    st = S.build_structure(build_model(small_track).structure)
     m = S.modal_model(st)
     om, phf = eigen(st, None, cutoff_hz=m.cutoff_hz)
     phi = _full(st, phf)
@@ -78,7 +79,7 @@ def test_modal_interpolation_matches_fe_interpolation_of_the_mode_shapes(small_t
 def test_rigid_body_ground_motion_gives_zero_relative_deformation(track):
     # uniform support translation: R is the rigid-body translation and K [R; T] x_g = 0
     s = load_scenario({"track": {"model": track}, "earthquake": {"model": "none"}})
-    st = S.build_structure(s)
+    st = S.build_structure(build_model(s).structure)
     assert S.rigid_body_error(st) < 1e-9
     R = S.influence_matrix(st)
     u = np.zeros((st.n_dof, 3))
@@ -89,7 +90,7 @@ def test_rigid_body_ground_motion_gives_zero_relative_deformation(track):
 
 
 def test_first_bridge_mode_with_calibrated_piers_is_within_5_percent_of_2p05_hz(sec44):
-    f, desc = S.bridge_modes(sec44, n=4)
+    f, desc = S.bridge_modes(build_model(sec44).structure, n=4)
     assert abs(f[0] / 2.05 - 1) < 0.05, (f, desc)
     assert desc[0].startswith("pier")
 
@@ -102,7 +103,7 @@ def test_rayleigh_damping_gives_the_ratio_at_both_frequencies():
 
 def test_modal_damping_equals_rayleigh_at_first_mode_without_track():
     s = load_scenario({"track": {"model": "none"}, "earthquake": {"model": "none"}})
-    st = S.build_structure(s)
+    st = S.build_structure(build_model(s).structure)
     m = S.modal_model(st)
     a0, a1, fi, fj = st.rayleigh
     assert abs(m.frequencies_hz[0] - fi) < 1e-9 * fi
@@ -114,7 +115,7 @@ def test_hslm_layout_has_2n_plus_14_axles_and_regular_coach_spacing():
 
     for name in ("A1", "A4", "A10"):
         e = params.get(f"hslm_{name.lower()}", kind="load_model")
-        x, P = S.hslm_layout(name)
+        x, P = S.hslm_layout(read_load_model(name))
         assert len(x) == 2 * e["n_coaches"] + 14
         assert x[0] == 0 and np.all(np.diff(x) > 0)
         assert np.allclose(x[-1] - x[::-1], x)                  # mirror-symmetric train
@@ -125,7 +126,7 @@ def test_hslm_layout_has_2n_plus_14_axles_and_regular_coach_spacing():
 
 def test_library_train_static_axle_loads():
     s = load_scenario({"earthquake": {"model": "none"}, "train": {"vehicles": ["ice3_motor"]}})
-    x, P = S.train_layout(s)
+    x, P = S.train_layout(build_model(s).train)
     assert np.allclose(x, [0, 2.5, 17.375, 19.875])
     assert np.allclose(P, ((48000 + 2 * 3200) / 4 + 2400) * 9.80665)
 
@@ -147,7 +148,7 @@ def test_modal_plus_residual_flexibility_equals_the_fe_static_flexibility(small_
 
     from tbcstudy.core.structure.modal import eigen
 
-    st = S.build_structure(small_track)
+    st = S.build_structure(build_model(small_track).structure)
     m = S.modal_model(st)
     G = S.residual_flexibility(st, m)
     x = np.array([10.0, 10.0, 10.3])            # one fastener bay (9.75 to 10.40 m)

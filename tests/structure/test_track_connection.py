@@ -9,7 +9,7 @@ import numpy as np
 
 import tbcstudy.core.structure as S
 from tbcstudy.core import params
-from tbcstudy.core.excitation.ground_motion import ground_motion_for
+from tbcstudy.core.model.build import build_model
 from tbcstudy.core.model.scenario import load_scenario
 from tbcstudy.core.structure.mesh import build_mesh
 
@@ -20,7 +20,7 @@ def _links(mesh):
 
 def test_slab_slides_on_the_girders_and_is_keyed_at_each_fixed_bearing_end(sec44):
     trk = params.get("crts2_slab", kind="track")
-    mesh = build_mesh(sec44)
+    mesh = build_mesh(build_model(sec44).structure)
     links = _links(mesh)
     sp = sec44.track.fastener_spacing_m
     L = sec44.bridge.span_length_m
@@ -60,7 +60,7 @@ def _longitudinal_shaking(track, **bridge):
         "earthquake": {"pga_g": {"longitudinal": 0.41, "lateral": 0.0, "vertical": 0.0}},
         "solver": {"dt_s": 1e-3, "duration_s": 6.0},
     })
-    ag = ground_motion_for(s, s.time_axis()).acceleration
+    ag = build_model(s).ground_motion(s.time_axis()).acceleration
     out = S.simulate_moving_loads(s, ground_acceleration=ag)
     return np.abs(out["bridge_displacement"][:, :, 1]).max(axis=0)
 

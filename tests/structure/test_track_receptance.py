@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 import tbcstudy
-from tbcstudy.core import params
-from tbcstudy.core.simulate import local_poles
+from tbcstudy.core.model.build import build_model, read_track
 from tbcstudy.core.structure.assemble import build_structure
 from tbcstudy.core.structure.local_track import (
     _reference_x,
@@ -28,9 +27,9 @@ FREQS = np.arange(0.0, 501.0, 10.0)
 @pytest.fixture(scope="module")
 def track():
     s = tbcstudy.load_scenario(CONFIGS / "sec43.toml", **{"bridge.spans": 2, "track.approach_length_m": 30.0})
-    st = build_structure(s)
-    trk = params.get("crts2_slab", kind="track")
-    local = local_track_model(st, poles=local_poles(trk), half_window_m=trk["local_half_window_m"])
+    st = build_structure(build_model(s).structure)
+    trk = read_track("crts2_slab")
+    local = local_track_model(st, poles=trk.local_poles, half_window_m=trk.local_half_window_m)
     return st, modal_model(st), local
 
 

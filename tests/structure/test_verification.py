@@ -7,6 +7,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 import tbcstudy.core.structure as S
+from tbcstudy.core.model.build import build_model
 
 sys.path.insert(0, str(Path(__file__).parent))  # --import-mode=importlib: make the shared cases importable
 from structure_cases import MU, E, I, L, beam_scenario, f1_closed_form  # noqa: E402
@@ -32,7 +33,7 @@ def fryba_midspan(alpha, tau, E_mod, P=1.0, n_modes=200):
 def test_first_vertical_frequency_matches_closed_form_within_1_percent():
     # tolerance from the issue: 1 %; cubic Hermite elements of 3.2 m converge far below that
     s = beam_scenario()
-    f, desc = S.structure_modes(S.build_structure(s, rigid_bearings=True), n=8)
+    f, desc = S.structure_modes(S.build_structure(build_model(s).structure, rigid_bearings=True), n=8)
     fv = f[desc.index("girder vertical bending 1")]
     f_ref = f1_closed_form()
     assert abs(fv / f_ref - 1) < 0.01, (fv, f_ref)
@@ -40,7 +41,7 @@ def test_first_vertical_frequency_matches_closed_form_within_1_percent():
 
 def test_static_midspan_deflection_matches_PL3_over_48EI_within_half_percent():
     s = beam_scenario()
-    st = S.build_structure(s, rigid_bearings=True)
+    st = S.build_structure(build_model(s).structure, rigid_bearings=True)
     P = 1.0e5
     # half the force on each deck point, the two points at y = +/- gauge/2 give no net torsion
     N = S.fe_point_matrix(st, [L / 2, L / 2], [0, 1])
@@ -121,7 +122,7 @@ def test_pier_under_harmonic_base_motion_matches_sdof_steady_state():
 
     s = load_scenario({"track": {"model": "none"}, "earthquake": {"model": "none"},
                        "train": {"model": "moving_loads", "hslm": "A1"}})
-    st = S.build_structure(s)
+    st = S.build_structure(build_model(s).structure)
     om, phf = eigen(st, 12)
     phi = _full(st, phf)
     R = S.influence_matrix(st)
@@ -163,7 +164,7 @@ def test_relative_and_absolute_support_motion_formulations_agree():
 
     s = load_scenario({"track": {"model": "none"}, "earthquake": {"model": "none"}, "bridge": {"damping_ratio": 0.0},
                        "train": {"model": "moving_loads", "hslm": "A1"}})
-    st = S.build_structure(s)
+    st = S.build_structure(build_model(s).structure)
     Mf, Kf = st.sub(st.M).tocsc(), st.sub(st.K).tocsc()
     Ms, Ks = st.sub(st.M, "f", "s"), st.sub(st.K, "f", "s")
     T = support_translation(st)

@@ -318,18 +318,18 @@ def no_motion(t) -> GroundMotion:
 
 
 def clough_penzien_record(*, omega_g: float, zeta_g: float, omega_f_ratio: float, pga_m_per_s2, dt_s: float,
-                          duration_s: float, seed: int | np.random.SeedSequence, envelope: CloughPenzienEnvelope,
+                          duration_s: float, seed: int | np.random.SeedSequence, constants: CloughPenzienEnvelope,
                           tau0_s: float = 0.0, cutoff_hz: float | None = None, baseline: bool = True,
                           envelope_a: float | None = None, envelope_b: float | None = None) -> GroundMotion:
     """A Clough-Penzien record on its own axis ``tau_j = tau0_s + j dt_s <= duration_s`` (steps 1-4 above).
 
-    pga_m_per_s2 : (3,) target peaks (longitudinal, lateral, vertical); envelope : the model's constants
+    pga_m_per_s2 : (3,) target peaks (longitudinal, lateral, vertical); constants : the model's envelope
     (``cutoff_hz``, ``envelope_a``, ``envelope_b`` override its cut-off and decays). Returns a GroundMotion with
     ``t_s = tau`` and ``start_s = 0``.
     """
-    a_env = envelope.decay_a_1_per_s if envelope_a is None else envelope_a
-    b_env = envelope.decay_b_1_per_s if envelope_b is None else envelope_b
-    cutoff = 2.0 * np.pi * (envelope.cutoff_frequency_hz if cutoff_hz is None else cutoff_hz)
+    a_env = constants.decay_a_1_per_s if envelope_a is None else envelope_a
+    b_env = constants.decay_b_1_per_s if envelope_b is None else envelope_b
+    cutoff = 2.0 * np.pi * (constants.cutoff_frequency_hz if cutoff_hz is None else cutoff_hz)
     pga = np.asarray(pga_m_per_s2, dtype=float).reshape(3)
     if np.any(pga < 0.0) or not np.all(np.isfinite(pga)):
         raise ValueError(f"pga_m_per_s2 = {pga.tolist()}: allowed finite values >= 0")
@@ -341,7 +341,7 @@ def clough_penzien_record(*, omega_g: float, zeta_g: float, omega_f_ratio: float
     n_period = spectral.n_period_for(int(math.floor(duration_s / dt_s + 1e-9)) + 1, dt_s)
     tau = tau0_s + dt_s * np.arange(n)
     horizontal = CloughPenzien(omega_g, zeta_g, omega_f_ratio * omega_g, zeta_g, 1.0)
-    vertical = CloughPenzien(omega_g, zeta_g, omega_f_ratio * omega_g, zeta_g, envelope.S0z_over_S0y)
+    vertical = CloughPenzien(omega_g, zeta_g, omega_f_ratio * omega_g, zeta_g, constants.S0z_over_S0y)
     env = envelope(tau, a_env, b_env)
     children = spectral.seed_sequence(seed, DOMAIN).spawn(3)
     acc = np.empty((n, 3))
@@ -350,17 +350,17 @@ def clough_penzien_record(*, omega_g: float, zeta_g: float, omega_f_ratio: float
                                offset_s=tau0_s, n_period=n_period)
         acc[:, j] = env * x
     if baseline:
-        acc = baseline_correct(acc, dt_s, weight=env, n_basis=int(envelope.baseline_basis_functions))
+        acc = baseline_correct(acc, dt_s, weight=env, n_basis=int(constants.baseline_basis_functions))
     factors = np.empty(3)
     for j in range(3):
         acc[:, j], factors[j] = scale_to_peak(acc[:, j], pga[j])
     vel, disp = integrate_motion(acc, dt_s)
-    s0 = factors ** 2 * np.array([1.0, 1.0, envelope.S0z_over_S0y])
+    s0 = factors ** 2 * np.array([1.0, 1.0, constants.S0z_over_S0y])
     return GroundMotion(tau, acc, vel, disp, "clough_penzien", 0.0, pga, factors, s0, float(duration_s))
 
 
 def clough_penzien_motion(t, *, omega_g: float, zeta_g: float, omega_f_ratio: float, pga_g, start_s: float,
-                          seed: int | np.random.SeedSequence, envelope: CloughPenzienEnvelope,
+                          seed: int | np.random.SeedSequence, constants: CloughPenzienEnvelope,
                           duration_s: float = 20.0, cutoff_hz: float | None = None,
                           baseline: bool = True) -> GroundMotion:
     """Clough-Penzien ground motion on the run's uniform time axis t (s); zero before ``start_s``.
@@ -370,7 +370,7 @@ def clough_penzien_motion(t, *, omega_g: float, zeta_g: float, omega_f_ratio: fl
     dt, tau0, k = _record_grid(t, start_s)
     rec = clough_penzien_record(omega_g=omega_g, zeta_g=zeta_g, omega_f_ratio=omega_f_ratio,
                                 pga_m_per_s2=np.asarray(pga_g, dtype=float) * G_M_PER_S2, dt_s=dt,
-                                duration_s=duration_s, seed=seed, envelope=envelope, tau0_s=tau0,
+                                duration_s=duration_s, seed=seed, constants=constants, tau0_s=tau0,
                                 cutoff_hz=cutoff_hz, baseline=baseline)
     return _place(rec, np.asarray(t, dtype=float), k, start_s)
 
@@ -525,7 +525,7 @@ class CloughPenzienExcitation:
     def motion(self, t) -> GroundMotion:
         return clough_penzien_motion(t, omega_g=self.site.omega_g_rad_per_s, zeta_g=self.site.zeta_g,
                                      omega_f_ratio=self.omega_f_ratio, pga_g=self.pga_g, start_s=self.start_s,
-                                     seed=self.seed, envelope=self.envelope, duration_s=float(self.duration_s))
+                                     seed=self.seed, constants=self.envelope, duration_s=float(self.duration_s))
 
 
 EXCITATIONS = {cls.name: cls for cls in (CloughPenzienExcitation, NoExcitation, RecordExcitation, SineExcitation)}

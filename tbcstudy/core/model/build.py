@@ -183,7 +183,8 @@ def _structure(s, train: Train) -> TrackBridge:
     for name, value in b.overrides.items():
         if name not in girder_entry:
             raise ScenarioError(s.source, f"bridge.overrides.{name}", value,
-                                f"not a parameter of girder {b.girder!r}; allowed: {', '.join(girder_entry.parameters)}")
+                                f"not a parameter of girder {b.girder!r}; allowed: "
+                                f"{', '.join(girder_entry.parameters)}")
     pier = read_pier(b.pier)
     bridge = Bridge(b.spans, b.span_length_m, read_girder(b.girder, b.overrides), pier, read_bearing(b.bearing),
                     pier.height_m if b.pier_height_m is None else float(b.pier_height_m), b.rigid_piers,
