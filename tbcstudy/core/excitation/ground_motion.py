@@ -50,7 +50,7 @@ from typing import ClassVar
 import numpy as np
 from scipy import integrate
 
-from tbcstudy.core.constants import COMPONENTS, G_M_PER_S2
+from tbcstudy.core.constants import COMPONENTS, DIRECTIONS, G_M_PER_S2
 from tbcstudy.core.excitation import records as _records
 from tbcstudy.core.excitation import spectral
 
@@ -408,7 +408,7 @@ def record_motion(t, records: Mapping[str, _records.Record], *, pga_g, start_s: 
 
 def sine_motion(t, *, frequency_hz: float, amplitude_m: float, direction: str, start_s: float) -> GroundMotion:
     """A shaking-rig sine from start_s on: d = A sin(w tau), v = A w cos(w tau), a = -w^2 A sin(w tau)."""
-    if direction not in ("longitudinal", "lateral", "vertical"):
+    if direction not in COMPONENTS:
         raise ValueError(f"sine direction {direction!r}: allowed lateral, vertical (or longitudinal)")
     if not (frequency_hz > 0.0 and amplitude_m >= 0.0):
         raise ValueError(f"frequency_hz = {frequency_hz!r} must be > 0 and amplitude_m = {amplitude_m!r} >= 0")
@@ -458,15 +458,14 @@ class SineExcitation:
     start_s: float = 0.0
 
     name: ClassVar[str] = "sine"
-    DIRECTIONS: ClassVar[tuple[str, ...]] = ("lateral", "vertical")
 
     def __post_init__(self):
         if not (math.isfinite(self.frequency_hz) and self.frequency_hz > 0.0):
             raise ValueError(f"SineExcitation.frequency_hz = {self.frequency_hz!r}: allowed > 0")
         if not (math.isfinite(self.amplitude_m) and self.amplitude_m >= 0.0):
             raise ValueError(f"SineExcitation.amplitude_m = {self.amplitude_m!r}: allowed >= 0")
-        if self.direction not in self.DIRECTIONS:
-            raise ValueError(f"SineExcitation.direction = {self.direction!r}: allowed: {', '.join(self.DIRECTIONS)}")
+        if self.direction not in DIRECTIONS:
+            raise ValueError(f"SineExcitation.direction = {self.direction!r}: allowed: {', '.join(DIRECTIONS)}")
 
     def motion(self, t) -> GroundMotion:
         return sine_motion(t, frequency_hz=self.frequency_hz, amplitude_m=self.amplitude_m,

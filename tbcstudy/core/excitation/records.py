@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-G_M_PER_S2 = 9.80665
+from tbcstudy.core.constants import G_M_PER_S2
+
 UNIT_TO_M_PER_S2 = {"g": G_M_PER_S2, "m/s2": 1.0, "cm/s2": 0.01}
 
 _NGA2 = re.compile(r"NPTS\s*=\s*(\d+)\s*,?\s*DT\s*=\s*([0-9.eE+-]+)", re.IGNORECASE)

@@ -74,8 +74,20 @@ def read_load_model(hslm: str) -> LoadModel:
     return _part(LoadModel, f"hslm_{hslm.lower()}", "load_model")
 
 
-def read_girder(name: str, overrides: dict | None = None) -> Girder:
-    return _part(Girder, name, "bridge", **dict(overrides or {}))
+@cache
+def _girder_entry(name: str) -> params.Entry:
+    return params.get(name, kind="bridge")
+
+
+def read_girder(name: str, overrides: dict | None = None, *, source: str = "<scenario>") -> Girder:
+    """The girder ``name`` with ``overrides`` (parameter -> value) applied; each override must name one of the
+    entry's parameters (ScenarioError naming ``bridge.overrides.<name>`` otherwise)."""
+    e = _girder_entry(name)
+    for key, value in dict(overrides or {}).items():
+        if key not in e:
+            raise ScenarioError(source, f"bridge.overrides.{key}", value,
+                                f"not a parameter of girder {name!r}; allowed: {', '.join(e.parameters)}")
+    return Girder.from_values(name, {**e.values(), **dict(overrides or {})})
 
 
 @cache
@@ -179,14 +191,9 @@ def _train(s) -> Train:
 
 def _structure(s, train: Train) -> TrackBridge:
     b, tr = s.bridge, s.track
-    girder_entry = params.get(b.girder, kind="bridge")
-    for name, value in b.overrides.items():
-        if name not in girder_entry:
-            raise ScenarioError(s.source, f"bridge.overrides.{name}", value,
-                                f"not a parameter of girder {b.girder!r}; allowed: "
-                                f"{', '.join(girder_entry.parameters)}")
     pier = read_pier(b.pier)
-    bridge = Bridge(b.spans, b.span_length_m, read_girder(b.girder, b.overrides), pier, read_bearing(b.bearing),
+    girder = read_girder(b.girder, b.overrides, source=s.source)
+    bridge = Bridge(b.spans, b.span_length_m, girder, pier, read_bearing(b.bearing),
                     pier.height_m if b.pier_height_m is None else float(b.pier_height_m), b.rigid_piers,
                     b.damping_ratio, b.rayleigh_upper_hz, b.element_length_m)
     if tr.model == "none":

@@ -44,6 +44,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 from scipy.optimize import least_squares, nnls
 
+from tbcstudy.core.constants import DIRECTIONS
 from tbcstudy.core.structure.coupling import fe_point_matrix
 from tbcstudy.core.structure.mesh import PART_CODE
 from tbcstudy.core.structure.modal import point_rows
@@ -51,7 +52,6 @@ from tbcstudy.core.structure.modal import point_rows
 __all__ = ["LocalTrack", "fixed_interface_receptance", "fit_local_modes", "local_track_model", "coupled_receptance",
            "modal_receptance", "DIRECTIONS", "FIT_BAND_HZ", "TOLERANCE"]
 
-DIRECTIONS = ("lateral", "vertical")
 FIT_BAND_HZ = 500.0          # receptance fitted on 0..500 Hz (above, a finite window's reflections dominate)
 ZETA_RANGE = (0.05, 1.5)     # fitted damping ratios stay in this range: no lightly damped spurious local mode
 FIT_STEP_HZ = 5.0

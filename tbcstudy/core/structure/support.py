@@ -15,8 +15,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
-COMPONENTS = ("longitudinal", "lateral", "vertical")
-
 
 def _unit_translation(dofs) -> np.ndarray:
     """(n, 3): motion of the DOFs (6 per node, translations first) per unit translation in x, y, z."""
