@@ -1,16 +1,23 @@
 """The public verbs on a scenario: ``simulate``, ``modes``, ``irregularity``, ``ground_motion``.
 
 Each takes a :class:`~tbcstudy.core.model.scenario.Scenario` (or a path / mapping, loaded and validated
-first), runs the core (numpy) and returns an xarray object built by the data layer.
+first), runs the core (numpy) and returns an xarray object built by the data layer. The data layer (and with
+it xarray) is imported inside the verbs that return datasets: ``simulate.outputs``, ``simulate.estimate`` and
+``check_record_files``, which the study service calls when it loads a study file, need only the core.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from tbcstudy.core.model.build import build_model
 from tbcstudy.core.model.errors import ScenarioError
 from tbcstudy.core.model.scenario import Scenario, load_scenario
+from tbcstudy.core.simulate import OUTPUT_INTERVAL_S, simulate_core
+from tbcstudy.core.structure.modes import bridge_modes
+from tbcstudy.core.vehicle import car_modes
 
 PARTS = ("vehicle", "bridge")
 
@@ -26,7 +33,6 @@ def modes(scenario, part: str = "bridge", n: int = 10):
     ``part="bridge"``: the track-bridge structure of the scenario.
     Returns an ``xarray.Dataset`` with ``frequency`` (mode) and ``description`` (mode).
     """
-    import numpy as np
     import xarray as xr
 
     from tbcstudy.data import schema
@@ -38,8 +44,6 @@ def modes(scenario, part: str = "bridge", n: int = 10):
         raise ScenarioError("modes", "n", n, "allowed: >= 1")
     model = build_model(s)
     if part == "vehicle":
-        from tbcstudy.core.vehicle import car_modes
-
         freq, desc, veh = [], [], []
         for car in dict.fromkeys(model.train.cars):
             f, d = car_modes(car, secondary_pendulum=model.train.secondary_pendulum)
@@ -48,8 +52,6 @@ def modes(scenario, part: str = "bridge", n: int = 10):
             veh += [car.name] * min(n, len(f))
         attrs = {"part": "vehicle", "boundary": "wheelsets held (rigid track)"}
     else:
-        from tbcstudy.core.structure.modes import bridge_modes
-
         f, d = bridge_modes(model.structure, n=n)
         freq, desc, veh = list(f), list(d), None
         attrs = {"part": "bridge", "spans": s.bridge.spans, "rigid_piers": str(s.bridge.rigid_piers),
@@ -85,7 +87,6 @@ def simulate(scenario, *, progress=None, raise_on_failure: bool = False):
         from tbcstudy.data.runs import moving_loads_dataset
 
         return moving_loads_dataset(s)
-    from tbcstudy.core.simulate import simulate_core
     from tbcstudy.data.convert import response_to_dataset
 
     response = simulate_core(s, progress=progress, raise_on_failure=raise_on_failure)
@@ -101,7 +102,6 @@ WHEEL_OUTPUTS = ("lwrrd", "derailment_factor", "offload_factor", "wheel_normal_f
                  "wheel_vertical_force", "contact_state", "wheelset_lateral_displacement")
 CAR_OUTPUTS = ("carbody_acceleration", "carbody_displacement")
 BRIDGE_OUTPUTS = ("bridge_displacement", "bridge_acceleration")
-RECORD_SUFFIXES = (".at2", ".csv")
 # Cost model of one coupled run, measured on workflows/configs/sec44.toml (4 cars, 27 542 steps of 1e-4 s in
 # 11.5 s after compilation: realtime factor 0.24): wall time per step and car; the excitation arrays held on
 # the step axis (ground acceleration, velocity, displacement per component, the irregularity under each
@@ -138,8 +138,6 @@ def estimate(scenario, **options) -> dict[str, float]:
     ``memory_bytes`` (peak memory of the run: the step-axis excitation plus twice the outputs, which are
     converted once) and ``seconds`` (wall time after compilation, from the sec44 measurement).
     """
-    from tbcstudy.core.simulate import OUTPUT_INTERVAL_S
-
     s = _scenario(scenario)
     steps = s.n_steps()
     # the coupled solver keeps every stride-th step; a moving-load run keeps every step
@@ -156,30 +154,10 @@ def check_record_files(scenario) -> None:
     """Every ``earthquake.record_file`` (resolved relative to the scenario file) must be a regular file named
     like a record format (PEER ``.AT2`` or a two-column ``.csv``) and parse as one; ScenarioError otherwise.
 
-    This keeps a scenario or study file from reading arbitrary files (``/etc/passwd``, ``/proc/self/environ``)
-    into a run's ground motion and its store.
+    The model's build checks and reads them (``tbcstudy.core.model.build``; nothing else is opened, so a
+    scenario or study file cannot read arbitrary files into a run); a loaded scenario has passed already.
     """
-    import os
-    import stat
-
-    s = _scenario(scenario)
-    if s.earthquake.model != "record":
-        return
-    rec = s.earthquake.record_file or {}
-    for comp, path in dict(rec).items():
-        key = f"earthquake.record_file.{comp}"
-        full = os.path.realpath(s.resolve_path(path))
-        if not full.lower().endswith(RECORD_SUFFIXES):
-            raise ScenarioError(s.source, key, path, "a record file named *.AT2 (PEER) or *.csv (two columns: "
-                                f"time s, acceleration); resolved to {full}")
-        try:
-            mode = os.stat(full).st_mode
-        except OSError as exc:
-            raise ScenarioError(s.source, key, path, f"cannot be read ({exc.strerror}; resolved to {full}, "
-                                "relative paths are relative to the scenario file)") from None
-        if not stat.S_ISREG(mode):
-            raise ScenarioError(s.source, key, path, f"not a regular file ({full})")
-    build_model(s)      # reads every record (a file that does not parse as one is a ScenarioError)
+    build_model(_scenario(scenario))
 
 
 simulate.outputs = outputs

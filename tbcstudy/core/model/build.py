@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 from functools import cache
 from typing import Any
 
@@ -237,6 +238,27 @@ def _resolve(s, path: str) -> str:
     return resolve(path) if resolve is not None else path
 
 
+RECORD_SUFFIXES = (".at2", ".csv")
+
+
+def _record_path(src: str, key: str, path: str, resolved: str) -> str:
+    """The record file's real path, if it is a regular file named like a record format (PEER ``.AT2`` or a
+    two-column ``.csv``): nothing else is opened, so a scenario or study file cannot read arbitrary files
+    (``/etc/passwd``, ``/proc/self/environ``) into a run's ground motion and its store."""
+    full = os.path.realpath(resolved)
+    if not full.lower().endswith(RECORD_SUFFIXES):
+        raise ScenarioError(src, key, path, "a record file named *.AT2 (PEER) or *.csv (two columns: time s, "
+                            f"acceleration); resolved to {full}")
+    try:
+        mode = os.stat(full).st_mode
+    except OSError as exc:
+        raise ScenarioError(src, key, path, f"no such file ({full}: {exc.strerror}; relative paths are relative "
+                            "to the scenario file)") from None
+    if not stat.S_ISREG(mode):
+        raise ScenarioError(src, key, path, f"not a regular file ({full})")
+    return full
+
+
 def _excitation(s):
     eq = s.earthquake
     start = 0.0 if eq.start == "train_enters_bridge" else float(eq.start)
@@ -259,9 +281,7 @@ def _excitation(s):
                                 f"component, e.g. {{lateral = 'x.AT2'}}; components: {', '.join(gm.COMPONENTS)}")
         records = {}
         for comp, path in files.items():
-            full = _resolve(s, path)
-            if not os.path.isfile(full):
-                raise ScenarioError(src, f"earthquake.record_file.{comp}", path, f"no such file ({full})")
+            full = _record_path(src, f"earthquake.record_file.{comp}", path, _resolve(s, path))
             try:
                 records[comp] = _records.read_record(full, eq.record_unit)
             except _records.RecordError as exc:
