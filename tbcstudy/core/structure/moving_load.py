@@ -18,52 +18,30 @@ import time
 import numba as nb
 import numpy as np
 
-from tbcstudy.core import params
 from tbcstudy.core.integrate.kernels import run_chunk
 from tbcstudy.core.integrate.loop import LinearSystem, integrate
 from tbcstudy.core.integrate.schemes import scheme_from_name
+from tbcstudy.core.model.build import build_model
+from tbcstudy.core.model.parts import LoadModel, Train
 from tbcstudy.core.response import Response, RunStatus
+from tbcstudy.core.structure.assemble import build_structure
 from tbcstudy.core.structure.coupling import scatter_kernel
+from tbcstudy.core.structure.modal import DEFAULT_CUTOFF_HZ, kernel_args, modal_model
 
 # a midspan displacement beyond this (m) ends the run as "diverged" (an explicit scheme beyond its stability limit)
 U_MAX_M = 5.0
 
 
-def hslm_layout(name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Axle offsets behind the first axle (m) and axle loads (N) of HSLM ``name`` ("A1".."A10").
-
-    Layout (see tbcstudy/params/hslm.toml): power car, end coach, N + 1 articulated bogies at spacing D with
-    axle spacing d, end coach, power car, mirror-symmetric.
-    """
-    e = params.get(f"hslm_{name.lower()}", kind="load_model")
-    N, D, d, P = int(e["n_coaches"]), e["coach_length_m"], e["bogie_axle_spacing_m"], e["axle_load_kN"] * 1e3
-    pc = np.asarray(e["power_car_axles_m"], dtype=float)
-    first_end = pc[-1] + e["power_car_to_end_coach_m"]
-    de = e["end_coach_bogie_axle_spacing_m"]
-    end_bogie = np.array([first_end, first_end + de])
-    centre0 = first_end + de / 2.0
-    centres = centre0 + D * np.arange(1, N + 2)
-    art = np.column_stack([centres - d / 2.0, centres + d / 2.0]).ravel()
-    front = np.concatenate([pc, end_bogie, art])
-    rear_centre = centres[-1] + D          # the rear end coach's bogie, D behind the last articulated bogie
-    rear_end = np.array([rear_centre - de / 2.0, rear_centre + de / 2.0])
-    rear_pc = rear_end[-1] + e["power_car_to_end_coach_m"] + (pc - pc[0])
-    x = np.concatenate([front, rear_end, rear_pc])
-    return x - x[0], np.full(x.shape, P)
+def hslm_layout(load_model: LoadModel) -> tuple[np.ndarray, np.ndarray]:
+    """Axle offsets behind the first axle (m) and axle loads (N) of an HSLM train
+    (``tbcstudy.core.model.build.read_load_model("A1")``; layout in :meth:`LoadModel.axle_layout`)."""
+    return load_model.axle_layout()
 
 
-def train_layout(s) -> tuple[np.ndarray, np.ndarray]:
-    """(offsets behind the first axle in m, axle loads in N) of the scenario's train, first axle first."""
-    from tbcstudy.core import vehicle as veh
-
-    t = s.train
-    if t.model == "moving_loads" and t.hslm is not None:
-        return hslm_layout(t.hslm)
-    if t.model == "moving_loads" and t.axle_loads_kN is not None:
-        return np.asarray(t.axle_positions_m, dtype=float), np.asarray(t.axle_loads_kN, dtype=float) * 1e3
-    # library vehicles: the multibody model's own layout and static axle loads
-    vehicles = tuple(t.vehicles)
-    return -veh.train_layout(vehicles)[1], veh.static_axle_loads_N(vehicles)
+def train_layout(train: Train) -> tuple[np.ndarray, np.ndarray]:
+    """(offsets behind the first axle in m, axle loads in N) of the train, first axle first: the HSLM layout,
+    the given axle loads, or the library vehicles' own layout and static axle loads."""
+    return np.asarray(train.axle_offsets_m, dtype=float), np.asarray(train.axle_loads_N, dtype=float)
 
 
 def resonance_speeds_m_per_s(f1_hz: float, spacing_m: float, orders=(1, 2, 3, 4)) -> np.ndarray:
@@ -141,15 +119,6 @@ def moving_load_chunk(k0, k1, stepping, lin, state, ctl, work, fargs, rargs):
     return run_chunk(k0, k1, stepping, lin, state, ctl, work, moving_load_force, fargs, moving_load_record, rargs)
 
 
-def _duration_s(s, offsets) -> float:
-    v = s.train.speed_m_per_s
-    if s.solver.duration_s == "until_train_leaves_bridge":
-        if v <= 0:
-            raise ValueError("train.speed_kmh = 0: give solver.duration_s as a number of seconds")
-        return (s.bridge.spans * s.bridge.span_length_m + float(offsets[-1])) / v
-    return float(s.solver.duration_s)
-
-
 def _failed(s, reason: str, wall0: float) -> Response:
     """A run that could not be built or run: NaN outputs on the scenario's time axis, status FAILED + reason."""
     t = s.time_axis()
@@ -196,31 +165,29 @@ def simulate_moving_loads(scenario, *, ground_acceleration=None, cutoff_hz: floa
 
 def _simulate_moving_loads(s, ground_acceleration, cutoff_hz, acceleration_cutoff_hz, rigid_bearings,
                            raise_on_failure, progress, wall0) -> Response:
-    from tbcstudy.core.excitation.ground_motion import ground_motion_for
     from tbcstudy.core.simulate import intensity_measures
-    from tbcstudy.core.structure.assemble import build_structure
-    from tbcstudy.core.structure.modal import DEFAULT_CUTOFF_HZ, kernel_args, modal_model
 
-    offsets, loads = train_layout(s)
-    dt = s.solver.dt_s
-    nt = int(math.ceil(_duration_s(s, offsets) / dt - 1e-9)) + 1
+    m = build_model(s)
+    offsets, loads = train_layout(m.train)
+    dt = m.dt_s
+    nt = int(math.ceil(m.duration_s / dt - 1e-9)) + 1
     t_axis = np.arange(nt) * dt
     if ground_acceleration is None:
-        gm = ground_motion_for(s, t_axis)
+        gm = m.ground_motion(t_axis)
         ag, record_pga = np.ascontiguousarray(gm.acceleration, dtype=float), gm.pga_m_per_s2
         moving = s.earthquake.model != "none"
     else:
         ag, record_pga, moving = np.ascontiguousarray(ground_acceleration, dtype=float), None, True
         if ag.shape != (nt, 3):
             raise ValueError(f"ground_acceleration must have shape ({nt}, 3), got {ag.shape}")
-    structure = build_structure(s, rigid_bearings=rigid_bearings)
+    structure = build_structure(m.structure, rigid_bearings=rigid_bearings)
     model = modal_model(structure, cutoff_hz=DEFAULT_CUTOFF_HZ if cutoff_hz is None else cutoff_hz)
     nm, n_span = model.n_modes, model.mid_rows.shape[0]
     na = offsets.shape[0]
     # each axle: half its load downward on each rail (deck point) at the same x
     F = np.zeros((2 * na, 3))
     F[:, 1] = -0.5 * np.repeat(loads, 2)
-    fp = np.array([s.train.speed_m_per_s, dt, np.nan])
+    fp = np.array([m.train.speed_m_per_s, dt, np.nan])
     fargs = (*kernel_args(model), np.repeat(offsets, 2), np.tile(np.array([0, 1], dtype=np.int64), na),
              np.zeros(2 * na), F, np.zeros(2 * na), np.ascontiguousarray(model.gamma, dtype=float),
              ag if moving else np.zeros((0, 3)), fp, np.zeros(nm))
