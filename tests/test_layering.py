@@ -84,14 +84,6 @@ OPTIONAL_IMPORTS = {
 }
 # import circles being removed on other branches (the lead removes these marks when they merge): members of each
 KNOWN_CIRCLES = [
-    # wave4-model (issue 13 point 1): excitation ground_motion <-> irregularity, structure <-> vehicle (mesh imports
-    # moving_load.train_layout, which imports the vehicle; scenario/simulate close the loop through them)
-    {"tbcstudy.core.excitation.ground_motion", "tbcstudy.core.excitation.irregularity",
-     "tbcstudy.core.model.scenario", "tbcstudy.core.simulate", "tbcstudy.core.structure.assemble",
-     "tbcstudy.core.structure.local_track", "tbcstudy.core.structure.mesh", "tbcstudy.core.structure.modal",
-     "tbcstudy.core.structure.moving_load", "tbcstudy.core.vehicle"},
-    # lead (issue 13 point 4, contact plug-ins): contact geometry <-> normal
-    {"tbcstudy.core.contact.geometry", "tbcstudy.core.contact.normal"},
     # not removed on wave4-layers (see its report): the study modules' function-level imports of each other
     {"tbcstudy.study.analysis", "tbcstudy.study.design", "tbcstudy.study.spec", "tbcstudy.study.store",
      "tbcstudy.study.sweep"},

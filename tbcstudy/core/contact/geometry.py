@@ -52,6 +52,7 @@ from typing import NamedTuple
 import numpy as np
 
 from tbcstudy.core import params
+from tbcstudy.core.contact.hertz import hertz_constant, hertz_G
 
 ZONE_TREAD, ZONE_ARC1, ZONE_ARC2, ZONE_TOP, ZONE_FLANK = 0, 1, 2, 3, 4
 # the order of the per-zone Hertz constants and creep factors (zone_hertz_constants, kernel parameter blocks)
@@ -74,7 +75,7 @@ class ContactProfile:
     flange_angle_rad: float = math.radians(70.0)
     flange_root_extent_m: float = 0.014293
     flange_tip_extent_m: float = 0.014426
-    hertz_G_m_per_N2_3: float = 3.86e-8 * 0.46 ** -0.115
+    hertz_G_m_per_N2_3: float = float(hertz_G(0.46))
     friction: float = 0.3
     E_Pa: float = 2.06e11
     nu: float = 0.3
@@ -166,10 +167,8 @@ class ContactProfile:
 
     def zone_hertz_constants(self) -> tuple[float, float, float, float]:
         """G (m/N^(2/3)) of the zones (tread, root arc, flank, tip arc): Zhai's constant on the tread, the Hertz
-        constant of the curvatures (normal.hertz_constant) on the flange. The rolling-direction curvature is
+        constant of the curvatures (hertz.hertz_constant) on the flange. The rolling-direction curvature is
         1/(2 r0) with the nominal radius r0 (at the crest the radius is 6 % larger: G changes by < 1 %)."""
-        from tbcstudy.core.contact.normal import hertz_constant
-
         a_c = 0.5 / self.wheel_radius_m
         out = [self.hertz_G_m_per_N2_3]
         for rw, rr in self.zone_transverse_radii()[1:]:
@@ -207,7 +206,7 @@ class ContactProfile:
             flange_root_extent_m=e["flange_root_extent_L1_m"],
             flange_tip_extent_m=e["flange_tip_extent_L2_m"],
             flange_flank_extent_m=lf,
-            hertz_G_m_per_N2_3=e["hertz_G_coefficient"] * wheel_radius_m ** e["hertz_G_exponent"],
+            hertz_G_m_per_N2_3=float(hertz_G(wheel_radius_m, e["hertz_G_coefficient"], e["hertz_G_exponent"])),
             friction=e["friction_coefficient"] if friction is None else friction,
             E_Pa=e["E_Pa"],
             nu=e["nu"],

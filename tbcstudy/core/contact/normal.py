@@ -30,58 +30,21 @@ inside the ellipse is (L - M x^2 - N y^2)/E* with (Johnson 1985, eq. 3.46-3.48 w
     approach = p0 b K / E* = 3 P K / (2 pi a E*)   =>   G = approach / P^(2/3)
 
 with P = (2/3) pi p0 a b. A = B gives the sphere, approach = (9 P^2 / (16 E*^2 R))^(1/3). :func:`hertz_constant`
-evaluates this; the flange zones of the profile use it with the wheel's flange radii and the rail's gauge-corner
-radius (geometry.ContactProfile.zone_hertz_constants), the tread keeps Zhai's simplified constant of the worn
-LM tread (``hertz_G``; the exact Hertz value of the tread's nominal radii is 5.2e-8 against Zhai's 4.2e-8:
-worn profiles conform more).
+(``tbcstudy.core.contact.hertz``) evaluates this; the flange zones of the profile use it with the wheel's flange
+radii and the rail's gauge-corner radius (geometry.ContactProfile.zone_hertz_constants), the tread keeps Zhai's
+simplified constant of the worn LM tread (``hertz_G``; the exact Hertz value of the tread's nominal radii is
+5.2e-8 against Zhai's 4.2e-8: worn profiles conform more).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from tbcstudy.core.contact.geometry import zone_blend
+from tbcstudy.core.contact.hertz import hertz_constant, hertz_G
 
-def hertz_G(wheel_radius_m, coefficient: float = 3.86e-8, exponent: float = -0.115):
-    """Zhai's simplified Hertz constant ``G = coefficient * R^exponent`` (m/N^(2/3)); defaults: worn LM tread."""
-    return coefficient * np.asarray(wheel_radius_m, dtype=float) ** exponent
-
-
-def hertz_constant(curvature_a_per_m: float, curvature_b_per_m: float, E_Pa: float = 2.06e11,
-                   nu: float = 0.3) -> tuple[float, float, float]:
-    """Hertz constant and semi-axis factors of two elastic bodies of the same material (module docstring).
-
-    curvature_a_per_m, curvature_b_per_m : the relative curvatures A and B (1/m, > 0), i.e. half the sums of the
-    two bodies' principal curvatures in the two directions (convex positive).
-    Returns (G, a_factor, b_factor): approach = G P^(2/3) (m, P in N), and the semi-axes along the A and B
-    directions are a_factor P^(1/3) and b_factor P^(1/3) (m).
-    """
-    from scipy.optimize import brentq
-    from scipy.special import ellipe, ellipk
-
-    A, B = float(curvature_a_per_m), float(curvature_b_per_m)
-    if not (A > 0.0 and B > 0.0 and math.isfinite(A) and math.isfinite(B)):
-        raise ValueError(f"hertz_constant: relative curvatures A = {A!r}, B = {B!r} 1/m; both must be finite and "
-                         "> 0 (a conformal or concave contact is not Hertzian)")
-    e_star = E_Pa / (2.0 * (1.0 - nu * nu))
-    lo, hi = min(A, B), max(A, B)
-    ratio = hi / lo
-    if ratio - 1.0 < 1e-10:
-        r = 0.5 / lo
-        a = (3.0 * r / (4.0 * e_star)) ** (1.0 / 3.0)
-        return (9.0 / (16.0 * e_star ** 2 * r)) ** (1.0 / 3.0), a, a
-
-    def mismatch(m):  # m = e^2, the parameter of scipy's elliptic integrals
-        k, e = ellipk(m), ellipe(m)
-        return (e / (1.0 - m) - k) / (k - e) - ratio
-
-    m = brentq(mismatch, 1e-14, 1.0 - 1e-16, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
-    k, e = float(ellipk(m)), float(ellipe(m))
-    a = (3.0 * (k - e) / (2.0 * math.pi * e_star * lo * m)) ** (1.0 / 3.0)   # along the smaller curvature
-    b = a * math.sqrt(1.0 - m)
-    g = 3.0 * k / (2.0 * math.pi * a * e_star)
-    return (g, a, b) if A <= B else (g, b, a)
+__all__ = ["hertz_G", "hertz_constant", "normal_approach", "hertz_force", "hertz_stiffness", "hertz_compression",
+           "hertz_potential", "hertz_factor", "normal_force"]
 
 
 def normal_approach(dz, contact_angle):
@@ -116,8 +79,6 @@ def hertz_potential(dz, G):
 def hertz_factor(d_rw, profile):
     """k = G^(-3/2) (N/m^(3/2)) at D_rw (m): the zones' constants (profile.zone_hertz_constants) blended
     linearly in u across the zone boundaries (geometry.zone_blend), as the kernel does."""
-    from tbcstudy.core.contact.geometry import zone_blend
-
     k = np.asarray(profile.zone_hertz_constants(), dtype=float) ** -1.5
     left, right, t, _ = zone_blend(d_rw, profile)
     return (1.0 - t) * k[left] + t * k[right]

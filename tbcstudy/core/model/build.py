@@ -21,6 +21,7 @@ from typing import Any
 
 from tbcstudy.core import params
 from tbcstudy.core.contact.geometry import ContactProfile
+from tbcstudy.core.contact.hertz import hertz_G
 from tbcstudy.core.excitation import ground_motion as gm
 from tbcstudy.core.excitation import records as _records
 from tbcstudy.core.excitation.irregularity import GermanPSD, Irregularity
@@ -161,7 +162,7 @@ def max_contact_dt_s(vehicles) -> float:
     """
     worst = math.inf
     for car in {read_car(v) if isinstance(v, str) else v for v in vehicles}:
-        g_hertz = 3.86e-8 * car.wheel_radius_m ** -0.115
+        g_hertz = float(hertz_G(car.wheel_radius_m))
         load = car.static_wheel_load_N
         k_lin = 1.5 / g_hertz ** 1.5 * (g_hertz * load ** (2.0 / 3.0)) ** 0.5
         period = 2.0 * math.pi * math.sqrt(0.5 * car.wheelset_mass_kg / k_lin)
