@@ -347,3 +347,70 @@ def group_by_intensity(intensity, failed, *, valid=None, decimals: int | None = 
     fails = np.bincount(inv, weights=f.astype(float), minlength=len(levels)).astype(int)
     trials = np.bincount(inv, minlength=len(levels))
     return levels, fails, trials
+
+
+@dataclass(frozen=True)
+class StripeFragility:
+    """A multi-stripe fragility: runs at a few fixed intensities (stripes), many runs each (Baker 2015, sec. 4).
+
+    levels, failures, trials : (n_stripes,) per stripe
+    status : one of FRAGILITY_STATUS ("fitted": ``fit`` holds the binomial MLE with its bootstrap samples)
+    message : one sentence for a table or a figure
+    """
+
+    levels: np.ndarray
+    failures: np.ndarray
+    trials: np.ndarray
+    status: str
+    message: str
+    fit: Fragility | None = None
+
+    def fraction(self) -> np.ndarray:
+        return self.failures / self.trials
+
+    def band(self, intensity, confidence: float = 0.90):
+        """(p, lower, upper) of the fitted curve with its bootstrap band (percentiles of the refitted curves)."""
+        if self.fit is None:
+            raise ValueError(f"no fitted curve ({self.status}): {self.message}")
+        return self.fit.band(intensity, confidence, method="bootstrap")
+
+
+def fit_stripes(intensity, failed, *, valid=None, bootstrap: int = 1000, seed=0, decimals: int = 6,
+                unit: str = "g") -> StripeFragility:
+    """Lognormal fragility of per-run outcomes at a few intensity stripes: binomial MLE (Baker 2015, eq. 11)
+    with the binomial (parametric) bootstrap per stripe, which suits stripes of many runs.
+
+    intensity : (n_runs,) stripe intensity of each run (> 0); runs at intensity 0 are left out (no curve value)
+    failed : (n_runs,) 0/1 (or bool) per run; NaN entries are dropped
+    valid : (n_runs,) bool, runs to keep (e.g. status == ok)
+    Where the stripes cannot identify a curve (no failure, all failures, separable stripes) the status says
+    why and ``fit`` is None.
+    """
+    x = np.asarray(intensity, dtype=float).reshape(-1)
+    f = np.asarray(failed, dtype=float).reshape(-1)
+    keep = np.isfinite(x) & (x > 0) & np.isfinite(f)
+    if valid is not None:
+        keep &= np.asarray(valid, dtype=bool).reshape(-1)
+    levels, k, n = group_by_intensity(x[keep], f[keep], decimals=decimals)
+    k, n = k.astype(float), n.astype(float)
+    total, fails = int(n.sum()), int(k.sum())
+    if total == 0:
+        return StripeFragility(levels, k, n, "fit_failed", "no runs with an intensity > 0")
+    if fails == 0:
+        return StripeFragility(levels, k, n, "no_exceedance", f"not identifiable: 0 of {total} runs exceeded")
+    if fails == total:
+        return StripeFragility(levels, k, n, "all_exceed", f"not identifiable: all {total} runs exceeded")
+    if levels.size < 2:
+        return StripeFragility(levels, k, n, "single_intensity", f"not identifiable: one stripe "
+                               f"({levels[0]:.3g} {unit})")
+    if _separable(np.log(levels), k, n):
+        return StripeFragility(levels, k, n, "separable", "not identifiable: every stripe below "
+                               f"{np.min(levels[k > 0]):.3g} {unit} has no failure and every one from it up fails "
+                               "completely (a step anywhere in between fits)")
+    try:
+        fit = fit_fragility(levels, k, n, bootstrap=bootstrap, seed=seed, bootstrap_scheme="binomial")
+    except (RuntimeError, np.linalg.LinAlgError) as exc:
+        return StripeFragility(levels, k, n, "fit_failed", f"fit failed ({exc})")
+    used = 0 if fit.bootstrap_samples is None else len(fit.bootstrap_samples)
+    return StripeFragility(levels, k, n, "fitted", f"{fails} of {total} runs exceeded; median {fit.theta:.3g} "
+                           f"{unit}, beta {fit.beta:.3g} ({used} of {bootstrap} bootstrap refits)", fit)
