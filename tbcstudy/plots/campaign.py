@@ -153,7 +153,7 @@ def stripe_fragility(result, *, x=None, ax=None, color="C0", label: str = "", co
     """A multi-stripe fit (tbcstudy.stochastic.fragility.StripeFragility): the observed fraction per stripe
     (marker size ~ runs) and, if fitted, the lognormal curve with its bootstrap band."""
     ax = _ax(ax)
-    x = np.linspace(0.02, 1.1 * float(np.max(result.levels)), 200) if x is None else x
+    x = np.linspace(0.02, max(1.05, float(np.max(result.levels))), 200) if x is None else x
     ax.scatter(result.levels, result.fraction(), s=8 + 0.5 * result.trials, color=color, zorder=3,
                label=f"{label}: fraction per stripe" if label else "fraction per stripe")
     if result.fit is not None:
@@ -178,7 +178,9 @@ def lhs_fragility(assessment, *, intensity=None, failed=None, x=None, ax=None, c
                 f"{assessment.fit.theta:.3g} g, beta {assessment.fit.beta:.2f})")
         ax.fill_between(x, lo, hi, color=color, alpha=0.15, lw=0, label=f"{label}: {confidence:.0%} band")
     else:
-        ax.plot([], [], color=color, ls="--", label=f"{label}: {assessment.message}")
+        import textwrap
+
+        ax.plot([], [], color=color, ls="--", label=textwrap.fill(f"{label}: {assessment.message}", 55))
     return ax
 
 
@@ -186,17 +188,22 @@ def fragility_figure(panels: Sequence[Mapping], *, title: str = "", xlabel: str 
     """One panel per event. Each panel: {"title", "stripes": StripeFragility, "lhs": FragilityAssessment or None,
     "lhs_intensity", "lhs_failed"}."""
     plt = _plt()
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 4.4), layout="constrained", squeeze=False)
+    import textwrap
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 6.4), layout="constrained", squeeze=False)
     for ax, p in zip(axes[0], panels, strict=True):
         stripe_fragility(p["stripes"], ax=ax, label="stripes")
+        if p["stripes"].fit is None:
+            ax.plot([], [], color="C0", label=textwrap.fill(f"stripes: {p['stripes'].message}", 55))
         if p.get("lhs") is not None:
             lhs_fragility(p["lhs"], intensity=p.get("lhs_intensity"), failed=p.get("lhs_failed"), ax=ax,
                           label="Latin hypercube")
         ax.set_ylim(-0.05, 1.05)
+        ax.set_xlim(0.0, 1.05)
         ax.set_xlabel(xlabel)
         ax.set_ylabel("probability of the event (1)")
         ax.set_title(p["title"], fontsize="medium")
-        ax.legend(fontsize="x-small", loc="upper left")
+        ax.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.14))
     fig.suptitle(title, fontsize="medium")
     return fig
 
