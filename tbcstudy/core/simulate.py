@@ -78,6 +78,7 @@ __all__ = ["RailModes", "rail_modes", "simply_supported_rail_modes", "CoupledSys
            "intensity_measures", "train_on_bridge_window_s"]
 
 OUTPUT_INTERVAL_S = 5.0e-4       # outputs are stored every max(1, round(this / dt)) steps
+NEWTON_CONFIRM_EVERY = 8           # Newmark: confirm at least every 8th step (integrate.kernels.NewtonControl)
 U_MAX_M = 5.0                    # a displacement (or modal coordinate times its largest shape value) beyond
 #                                  this ends the run as "diverged"
 RAIL_TABLE_DX_M = 0.1            # tabulation step of the mode shapes along the rails
@@ -593,7 +594,8 @@ def _pad_after_derailment(variables: dict, t_all: np.ndarray, derailment: dict, 
 
 def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, raise_on_failure: bool = False,
                   system: CoupledSystem | None = None, modes: RailModes | None = None,
-                  output_interval_s: float = OUTPUT_INTERVAL_S, jac_mode: int = 1) -> Response:
+                  output_interval_s: float = OUTPUT_INTERVAL_S, jac_mode: int = 1,
+                  confirm_every: int = NEWTON_CONFIRM_EVERY) -> Response:
     """Run one scenario through the coupled solver and compute the derailment indices.
 
     system / modes : prebuilt parts (tests, studies that reuse the structure); progress : called with the
@@ -657,6 +659,7 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
     res = integrate(scheme, system.linear, coupled_force, system.fargs, u0, v0, dt=dt, n_steps=n_steps,
                     record=coupled_record, rargs=rargs, tol=s.solver.tolerance, max_iter=s.solver.max_iterations,
                     force_scale=float(np.max(system.static_wheel_load_N)), jac_mode=jac_mode, a0=a0,
+                    confirm_every=confirm_every,
                     n_dense=system.n_v, progress=progress, u_max=U_MAX_M, u_weight=_u_weight(system),
                     block_size=veh.DOF_PER_CAR, chunk_fn=coupled_chunk)
     # steps that reached max_iterations without the tolerance are counted ("not_converged_steps",

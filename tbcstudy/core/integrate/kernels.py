@@ -54,11 +54,15 @@ COUNTER_NAMES = (
     "force_evaluations",
     "jacobian_factorisations",
     "failed_step",  # index of the step where the run stopped, -1 if none
+    "unconfirmed_steps",  # steps accepted on the predicted residual, without a confirming force evaluation
 )
 # 4: the force function reported a derailment (a result, not a failure: tbcstudy.core.integrate.coupled)
 # (the codes' meanings are the run statuses of tbcstudy.core.response, shared by every layer)
 STATUS_CODES = KERNEL_CODES
-_I_STEPS, _I_ITER, _I_MAXIT, _I_RES, _I_NOCONV, _I_NFEV, _I_NJAC, _I_FAIL = range(8)
+_I_STEPS, _I_ITER, _I_MAXIT, _I_RES, _I_NOCONV, _I_NFEV, _I_NJAC, _I_FAIL, _I_UNCONF = range(9)
+# a step may be accepted without its confirming evaluation when the contraction seen at the last confirmed
+# iterations, times this safety factor, predicts the residual after the update below the tolerance
+CONTRACTION_SAFETY = 4.0
 # The step functions and the loop take the caller's force and record functions as first-class arguments. Numba's
 # disk cache keys such a compilation by the dispatcher's address, which differs between processes: every process
 # added an entry to the index (it grew without bound), and re-pickling the index with entries whose dispatcher had
@@ -93,7 +97,13 @@ class LinearArrays(NamedTuple):
 
 
 class NewtonControl(NamedTuple):
-    """Newton tolerance and limits (Newmark) and the divergence test (both schemes), see ``_newmark_step``."""
+    """Newton tolerance and limits (Newmark) and the divergence test (both schemes), see ``_newmark_step``.
+
+    confirm_every : 1 confirms every step's last update by a force evaluation (the residual test proper); N > 1
+        lets a step end on its update when the residual it leaves is predicted below the tolerance (the
+        contraction ratio seen at the last confirmed iterations times ``CONTRACTION_SAFETY``), and still
+        confirms every N-th step and any step after a change of contraction, so the prediction stays measured.
+    """
 
     tol: float
     f_scale: float
@@ -102,6 +112,7 @@ class NewtonControl(NamedTuple):
     block_size: int
     u_max: float
     u_weight: np.ndarray
+    confirm_every: int
 
 
 class State(NamedTuple):
@@ -121,6 +132,7 @@ class Work(NamedTuple):
     piv: np.ndarray
     have_inv: np.ndarray
     counters: np.ndarray
+    contraction: np.ndarray     # (1,) the largest recent ratio of consecutive residuals (``confirm_every``)
     f: np.ndarray
     Ju: np.ndarray
     Jv: np.ndarray
@@ -239,7 +251,7 @@ def _all_finite(x):
 
 
 @njit(cache=_CACHE_FIRST_CLASS)
-def _newmark_step(t1, extrapolate, stepping, lin, st, ctl, wk, force, fargs):
+def _newmark_step(t1, k, stepping, lin, st, ctl, wk, force, fargs):
     """One implicit Newmark step with Newton iteration on the nonlinear force.
 
     Unknown u_{n+1}; a_{n+1} = (u_{n+1} - u~)/(beta dt^2), v_{n+1} = v~ + gamma dt a_{n+1}.
@@ -250,8 +262,10 @@ def _newmark_step(t1, extrapolate, stepping, lin, st, ctl, wk, force, fargs):
     1: keep the inverse step matrix across steps, refresh when convergence is slow (modified Newton).
     block_size: the step matrix is factorised by diagonal blocks of this size (entries coupling the blocks -- e.g.
     the couplers between cars -- are left to the iteration, like the modal coupling).
-    Returns (status, iterations).
+    Step k > 0 starts from the extrapolated acceleration; see ``NewtonControl.confirm_every`` for steps that end
+    on their update. Returns (status, iterations).
     """
+    extrapolate = k > 0
     beta, gamma, dt = stepping.c0, stepping.c1, stepping.dt_s
     u, v, a, a_prev = st.u, st.v, st.a, st.a_prev
     m, S0, Sd = lin.m, lin.S0, lin.Sd
@@ -292,6 +306,10 @@ def _newmark_step(t1, extrapolate, stepping, lin, st, ctl, wk, force, fargs):
         res = _inf_norm(R) / scale
         if not np.isfinite(res):
             return 1, it
+        if it > 0:
+            # the contraction of this iteration: decays slowly so that one good iteration cannot hide bad ones
+            ratio = res / prev_res
+            wk.contraction[0] = max(ratio, 0.9 * wk.contraction[0])
         if res <= tol:
             if res > counters[_I_RES]:
                 counters[_I_RES] = res
@@ -321,6 +339,15 @@ def _newmark_step(t1, extrapolate, stepping, lin, st, ctl, wk, force, fargs):
             u1[i] += R[i] / Sd[i - nd]
         prev_res = res
         it += 1
+        if (ctl.confirm_every > 1 and k % ctl.confirm_every != 0
+                and CONTRACTION_SAFETY * wk.contraction[0] * res <= tol):
+            # the update leaves a residual predicted below the tolerance: end the step on it (the outputs the
+            # force function left are those of the evaluation before the update, off by that residual)
+            for i in range(n):
+                a1[i] = c_a * (u1[i] - ut[i])
+                v1[i] = vt[i] + gamma * dt * a1[i]
+            counters[_I_UNCONF] += 1
+            break
     for i in range(n):
         u[i] = u1[i]
         v[i] = v1[i]
@@ -366,7 +393,7 @@ def run_chunk(k0, k1, stepping, lin, st, ctl, wk, force, fargs, record, rargs):
     for k in range(k0, k1):
         t1 = stepping.t0_s + (k + 1) * dt
         if stepping.scheme_id == 0:
-            status, it = _newmark_step(t1, k > 0, stepping, lin, st, ctl, wk, force, fargs)
+            status, it = _newmark_step(t1, k, stepping, lin, st, ctl, wk, force, fargs)
             counters[_I_ITER] += it
             if it > counters[_I_MAXIT]:
                 counters[_I_MAXIT] = it

@@ -88,7 +88,8 @@ def integrate(scheme: Newmark | Zhai, system: LinearSystem, force, fargs: tuple,
               jac_mode: int = 0,
               u_max: float = 1e3, a0: np.ndarray | None = None, chunk: int = 2000, n_dense: int | None = None,
               u_weight: np.ndarray | None = None, block_size: int | None = None,
-              progress: Callable[[float], None] | None = None, chunk_fn=None) -> IntegrationResult:
+              progress: Callable[[float], None] | None = None, chunk_fn=None,
+              confirm_every: int = 1) -> IntegrationResult:
     """Integrate ``M a + C v + K u = f(t, u, v)`` from t0 over ``n_steps`` steps of ``dt``.
 
     Parameters
@@ -108,6 +109,9 @@ def integrate(scheme: Newmark | Zhai, system: LinearSystem, force, fargs: tuple,
     chunk_fn : a compiled ``run_chunk`` specialised to (force, record), called as
         ``chunk_fn(k0, k1, stepping, lin, state, ctl, work, fargs, rargs)`` (e.g. ``coupled.coupled_chunk``;
         cacheable on disk); default: ``run_chunk`` with the two functions as arguments
+    confirm_every : Newmark only: 1 (default) confirms every step's last Newton update by a force evaluation;
+        N > 1 lets steps end on an update whose residual is predicted below the tolerance, confirming every N-th
+        step (``kernels.NewtonControl``)
     n_dense : Newmark only: the Newton matrix is dense on the first ``n_dense`` DOFs (default all) and the
         constant diagonal on the rest, whose C and K must then be diagonal (see ``kernels``)
 
@@ -157,9 +161,10 @@ def integrate(scheme: Newmark | Zhai, system: LinearSystem, force, fargs: tuple,
     n_j = nd if sid == 0 else 1
     stepping = Stepping(sid, float(coefs[0]), float(coefs[1]), float(t0), float(dt))
     lin = LinearArrays(system.m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd)
-    ctl = NewtonControl(float(tol), float(force_scale), int(max_iter), int(jac_mode), bs, float(u_max), w_u)
+    ctl = NewtonControl(float(tol), float(force_scale), int(max_iter), int(jac_mode), bs, float(u_max), w_u,
+                        int(confirm_every))
     state = State(u, v, a, a_prev)
-    work = Work(S_inv, piv, np.zeros(1, dtype=np.int64), counters, np.empty(n), np.zeros((n_j, n_j)),
+    work = Work(S_inv, piv, np.zeros(1, dtype=np.int64), counters, np.ones(1), np.empty(n), np.zeros((n_j, n_j)),
                 np.zeros((n_j, n_j)), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
                 np.empty(n), np.empty(n), np.empty(max(nd, 1)))
     status = 0
