@@ -81,6 +81,7 @@ from tbcstudy.core.contact.kernel import (
 from tbcstudy.core.contact.states import state_code
 from tbcstudy.core.integrate.kernels import run_chunk
 from tbcstudy.core.integrate.stops import bump_stop_forces, bump_stop_jacobian
+from tbcstudy.core.jit import CACHE, static
 
 __all__ = ["coupled_force", "coupled_record", "FARGS", "IP", "FP", "CONTACT_DETAILED", "CONTACT_TIGHT", "EVENT",
            "MECHANISMS", "STATUS_DERAILED"]
@@ -111,9 +112,9 @@ IP = ("n_v", "n_m", "n_ws", "contact_model", "n_ground")
 # float parameters
 FP = ("speed", "rail_x0", "rail_dx", "irr_x0", "irr_dx", "ground_t0", "ground_dt")
 CONTACT_DETAILED, CONTACT_TIGHT = 0, 1
-# numba's disk cache does not notice edits in the modules these functions call (the contact kernel), so a stale
-# cache would silently run old contact code; compile per process (about 10 s) until those modules settle
-_CACHE = False
+# numba's disk cache checks only a function's own file, but these link the contact kernel's code: the cache
+# directory is keyed by every core source (tbcstudy.core.jit), so an edit there cannot leave stale code here
+_CACHE = CACHE
 # tight-model parameters per wheel: static load N0, linearised normal stiffness, flange spring
 T_N0, T_K, T_KF = range(3)
 # local track: loc_ctl entries (mode, inner contact evaluations, force evaluations whose inner iteration hit
@@ -661,6 +662,10 @@ def coupled_record(k, t, u, v, a, fargs, rargs):
     return None
 
 
+# the callbacks as values that keep coupled_chunk cachable (a plain dispatcher value is a process address)
+_FORCE, _RECORD = static(coupled_force), static(coupled_record)
+
+
 @njit(cache=_CACHE)
 def coupled_chunk(scheme_id, coefs, t0, dt, k0, k1, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, a, a_prev, fargs,
                   rargs, tol, f_scale, max_iter, jac_mode, S_inv, piv, bs, have_inv, counters, u_max, u_weight):
@@ -668,5 +673,5 @@ def coupled_chunk(scheme_id, coefs, t0, dt, k0, k1, m, Cp, Ci, Cx, Kp, Ki, Kx, S
     numba can cache its compiled code on disk (a loop taking the functions as arguments is recompiled in
     every process)."""
     return run_chunk(scheme_id, coefs, t0, dt, k0, k1, m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, u, v, a, a_prev,
-                     coupled_force, fargs, coupled_record, rargs, tol, f_scale, max_iter, jac_mode, S_inv, piv,
+                     _FORCE, fargs, _RECORD, rargs, tol, f_scale, max_iter, jac_mode, S_inv, piv,
                      bs, have_inv, counters, u_max, u_weight)

@@ -1,0 +1,220 @@
+"""numba's on-disk cache, made safe: one cache directory per version of the compiled core.
+
+numba keys a cached function by its own source file only (a content hash of that file, plus the function's
+bytecode and signature). A function that calls a jitted function of another module -- ``coupled_chunk`` calls
+``run_chunk``, the contact kernel and the bump stops, whose machine code is linked into its own -- is therefore
+loaded from the cache after an edit of those modules, and silently runs the old code. Here the cache directory
+itself is keyed: ``<base>/<key>`` with ``key`` a hash of every source file of ``tbcstudy.core`` and of the
+Python, numpy, numba and llvmlite versions (and the ``NUMBA_*`` settings that change code generation), so any
+edit anywhere in the core gives an empty directory and nothing compiled from other sources can be loaded.
+
+It must act before the first ``@njit(cache=...)`` decorator runs, because numba picks a function's cache
+location when the decorator is applied (``numba.core.caching.UserProvidedCacheLocator`` reads
+``numba.config.CACHE_DIR`` then). ``tbcstudy/core/__init__.py`` imports this module first, so every
+``tbcstudy.core.*`` import passes here before any kernel module is executed.
+
+Base directory: ``$TBCSTUDY_JIT_CACHE_DIR``, else a ``NUMBA_CACHE_DIR`` the user set (our keyed directories
+go inside it), else ``$XDG_CACHE_HOME/tbcstudy/numba`` (``~/.cache/tbcstudy/numba``); if none of these can be
+written, a directory under the system's temporary directory (so that numba never falls back to writing
+``__pycache__`` next to the sources, where the staleness above would return). ``TBCSTUDY_JIT_CACHE=0`` turns
+the cache off for the functions that ask :data:`CACHE` (numba's leaf kernels still cache, in the keyed
+directory, which is safe).
+
+Pruning: each use touches ``<key>/last_used``; keyed directories other than the current one that have not been
+used for :data:`PRUNE_AFTER_S` are removed, the most recent :data:`KEEP` always kept (several worktrees or
+installed versions may share the base). A directory removed under a running process is harmless: numba
+re-creates its directory before saving, and a missing index only means a compilation.
+
+The environment variable ``NUMBA_CACHE_DIR`` is set to the keyed directory as well (numba's config re-reads
+the environment before compiling, and child processes -- dask workers -- inherit it and arrive at the same
+directory, since they compute the same key).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import shutil
+import sys
+import tempfile
+import time
+from importlib import metadata
+from pathlib import Path
+
+__all__ = ["CACHE", "CACHE_DIR", "CACHE_KEY", "KEEP", "PRUNE_AFTER_S", "source_key", "cache_base", "static"]
+
+KEEP = 4                      # keyed directories always kept (the current one and the most recently used)
+PRUNE_AFTER_S = 3 * 86400.0   # others go when unused for three days
+_CORE = Path(__file__).resolve().parent
+_MARK = "last_used"
+# NUMBA_* variables that do not change the compiled code (so they do not split the cache)
+_NEUTRAL_NUMBA_ENV = {"NUMBA_CACHE_DIR", "NUMBA_NUM_THREADS", "NUMBA_DISABLE_PERFORMANCE_WARNINGS",
+                      "NUMBA_DEBUG_CACHE", "NUMBA_COLOR_SCHEME", "NUMBA_CAPTURED_ERRORS"}
+
+
+def _version(dist: str) -> str:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return "absent"
+
+
+def source_key(root: Path = _CORE) -> str:
+    """A 16-hex-digit hash of every ``*.py`` file under ``root`` (relative path and bytes), the interpreter and
+    the numeric stack's versions, and the code-generating ``NUMBA_*`` settings."""
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    h.update(f"{sys.implementation.cache_tag} {sys.version}".encode())
+    for dist in ("numpy", "numba", "llvmlite"):
+        h.update(f"{dist}={_version(dist)};".encode())
+    for name in sorted(os.environ):
+        if name.startswith("NUMBA_") and name not in _NEUTRAL_NUMBA_ENV:
+            h.update(f"{name}={os.environ[name]};".encode())
+    return h.hexdigest()[:16]
+
+
+def _writable(path: Path) -> bool:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()
+        return True
+    except OSError:
+        return False
+
+
+def cache_base() -> Path:
+    """The directory holding the keyed cache directories (module docstring)."""
+    explicit = os.environ.get("TBCSTUDY_JIT_CACHE_DIR")
+    if explicit:
+        return Path(explicit).expanduser()
+    numba_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if numba_dir:
+        p = Path(numba_dir).expanduser()
+        # inherited from a parent that ran this module: the parent of our keyed directory is the base
+        return p.parent if (p / _MARK).exists() else p
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(xdg) / "tbcstudy" / "numba"
+
+
+def _prune(base: Path, current: Path) -> None:
+    try:
+        entries = [p for p in base.iterdir() if p.is_dir() and p != current and len(p.name) == 16]
+    except OSError:
+        return
+
+    def last_used(p: Path) -> float:
+        try:
+            return (p / _MARK).stat().st_mtime
+        except OSError:
+            try:
+                return p.stat().st_mtime
+            except OSError:
+                return 0.0
+
+    now = time.time()
+    for p in sorted(entries, key=last_used, reverse=True)[KEEP - 1:]:
+        if now - last_used(p) > PRUNE_AFTER_S:
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def _configure() -> tuple[bool, Path, str]:
+    key = source_key()
+    base = cache_base()
+    if not _writable(base / key):
+        base = Path(tempfile.gettempdir()) / f"tbcstudy-numba-{os.getuid() if hasattr(os, 'getuid') else 0}"
+        if not _writable(base / key):
+            return False, base / key, key
+    current = base / key
+    try:
+        (current / _MARK).touch()
+    except OSError:
+        pass
+    _prune(base, current)
+    os.environ["NUMBA_CACHE_DIR"] = str(current)
+    if "numba" in sys.modules:   # numba reads the environment at import; once imported, its config object
+        from numba.core import config
+
+        config.CACHE_DIR = str(current)
+    enabled = os.environ.get("TBCSTUDY_JIT_CACHE", "1").strip().lower() not in ("0", "false", "no", "off")
+    return enabled, current, key
+
+
+#: whether the functions that link code of other modules (``integrate.coupled``) cache on disk
+CACHE: bool
+#: the keyed directory numba caches in, and its key
+CACHE_DIR: Path
+CACHE_KEY: str
+CACHE, CACHE_DIR, CACHE_KEY = _configure()
+
+
+# ------------------------------------------------------------------------------------- static function values
+def static(dispatcher):
+    """``dispatcher`` (an ``@njit`` function) as a value that jitted code can pass to another jitted function
+    (a callback argument, as ``kernels.run_chunk``'s ``force`` and ``record``) without making the caller
+    uncachable.
+
+    numba lowers a dispatcher used as a value (``run_chunk(..., coupled_force, ...)`` inside a jitted function)
+    to its address in this process (``numba.experimental.function_type.lower_constant_dispatcher``), which marks
+    the caller's library as holding dynamic globals: numba then refuses to cache it ("Cannot cache compiled
+    function ... as it uses dynamic globals"). The callee never reads that address -- a call through a
+    ``types.Dispatcher`` argument is resolved at compile time to a direct call of the compiled overload -- so
+    the value returned here has a type that behaves as ``types.Dispatcher`` in every respect (typing, calls,
+    linking) except that its constant is a null pointer. Use it as a module-level global of the jitted caller::
+
+        _FORCE = static(coupled_force)
+
+        @njit(cache=True)
+        def coupled_chunk(...):
+            return run_chunk(..., _FORCE, fargs, ...)
+
+    The value is for passing between jitted functions only; calling it from Python calls the dispatcher.
+    """
+    return _extension()(dispatcher)
+
+
+@functools.cache
+def _extension():
+    from numba.core import types
+    from numba.core.datamodel import models, register_default
+    from numba.core.imputils import lower_constant
+    from numba.core.typing.typeof import typeof_impl
+
+    class StaticDispatcherType(types.Dispatcher):
+        """types.Dispatcher whose constant carries no process address (see ``static``)."""
+
+        def __init__(self, dispatcher):
+            self._store_object(dispatcher)
+            fn = dispatcher.py_func
+            # the name enters mangled symbol names: the function's qualified name, stable across processes
+            super(types.Dispatcher, self).__init__(f"static({fn.__module__}.{fn.__qualname__})")
+
+    class StaticFunction:
+        __slots__ = ("dispatcher",)
+
+        def __init__(self, dispatcher):
+            if not hasattr(dispatcher, "py_func") or not hasattr(dispatcher, "get_call_template"):
+                raise TypeError(f"static() takes a numba @njit function, not {type(dispatcher).__name__}")
+            self.dispatcher = dispatcher
+
+        def __call__(self, *args, **kwargs):
+            return self.dispatcher(*args, **kwargs)
+
+        def __repr__(self):
+            return f"static({self.dispatcher.py_func.__qualname__})"
+
+    @typeof_impl.register(StaticFunction)
+    def _typeof_static(val, c):
+        return StaticDispatcherType(val.dispatcher)
+
+    register_default(StaticDispatcherType)(models.OpaqueModel)
+
+    @lower_constant(StaticDispatcherType)
+    def _lower_static(context, builder, ty, pyval):
+        return context.get_constant_null(ty)
+
+    return StaticFunction
