@@ -197,7 +197,12 @@ class _ProgressBar:
 
 
 # ---------------------------------------------------------------------------------------------------- main
-def build_parser() -> argparse.ArgumentParser:
+# commands that need neither the study layer nor dask/zarr: their parser skips registering the study commands
+# (which imports zarr and xarray, about a second), so that a lone `tbcstudy simulate` starts at once
+CORE_COMMANDS = ("demo", "simulate", "params", "modes")
+
+
+def build_parser(*, study_commands: bool = True) -> argparse.ArgumentParser:
     from tbcstudy import __version__
 
     p = argparse.ArgumentParser(prog="tbcstudy", description="Seismic running-safety assessment of "
@@ -237,6 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
     m.set_defaults(func=cmd_modes)
 
     try:
+        if not study_commands:
+            raise ImportError("not asked for")
         from tbcstudy.study.cli import register
     except ImportError:  # the study layer is optional for the core commands
         register = None
@@ -249,20 +256,35 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
+def _is_bad_input(exc: BaseException) -> bool:
     from tbcstudy.core.model.scenario import ScenarioError
     from tbcstudy.core.params import ParameterLibraryError
-    from tbcstudy.study.spec import StudyError
 
-    parser = build_parser()
+    kinds: tuple = (ScenarioError, ParameterLibraryError)
+    spec = sys.modules.get("tbcstudy.study.spec")     # not loaded: nothing raised a StudyError
+    if spec is not None:
+        kinds += (spec.StudyError,)
+    return isinstance(exc, kinds)
+
+
+def main(argv: list[str] | None = None) -> int:
+    # before numpy is loaded: one BLAS thread, so that a run's bytes are those of the same run in a study
+    from tbcstudy.core.jit import pin_blas_threads
+
+    pin_blas_threads(1)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    first = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(study_commands=first not in CORE_COMMANDS)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except (ScenarioError, ParameterLibraryError, StudyError) as exc:
-        return _bad_input(str(exc))
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        if _is_bad_input(exc):
+            return _bad_input(str(exc))
+        raise
 
 
 if __name__ == "__main__":

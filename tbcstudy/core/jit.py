@@ -35,6 +35,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import pickle
 import shutil
 import sys
 import tempfile
@@ -42,12 +43,14 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["CACHE", "CACHE_DIR", "CACHE_KEY", "KEEP", "PRUNE_AFTER_S", "source_key", "cache_base", "static"]
+__all__ = ["CACHE", "CACHE_DIR", "CACHE_KEY", "KEEP", "PRUNE_AFTER_S", "source_key", "cache_base", "static",
+           "disk_memo", "library_key", "pin_blas_threads", "BLAS_THREAD_ENV"]
 
 KEEP = 4                      # keyed directories always kept (the current one and the most recently used)
 PRUNE_AFTER_S = 3 * 86400.0   # others go when unused for three days
 _CORE = Path(__file__).resolve().parent
 _MARK = "last_used"
+_OFF = ("0", "false", "no", "off")
 # NUMBA_* variables that do not change the compiled code (so they do not split the cache)
 _NEUTRAL_NUMBA_ENV = {"NUMBA_CACHE_DIR", "NUMBA_NUM_THREADS", "NUMBA_DISABLE_PERFORMANCE_WARNINGS",
                       "NUMBA_DEBUG_CACHE", "NUMBA_COLOR_SCHEME", "NUMBA_CAPTURED_ERRORS"}
@@ -140,7 +143,7 @@ def _configure() -> tuple[bool, Path, str]:
         from numba.core import config
 
         config.CACHE_DIR = str(current)
-    enabled = os.environ.get("TBCSTUDY_JIT_CACHE", "1").strip().lower() not in ("0", "false", "no", "off")
+    enabled = os.environ.get("TBCSTUDY_JIT_CACHE", "1").strip().lower() not in _OFF
     return enabled, current, key
 
 
@@ -218,3 +221,127 @@ def _extension():
         return context.get_constant_null(ty)
 
     return StaticFunction
+
+
+# ------------------------------------------------------------------------------------------ results on disk
+_PARAMS = _CORE.parent / "params"
+_MEMO_SLOTS = 2              # per function: in-process results kept (a study's runs share one structure)
+
+
+@functools.cache
+def library_key() -> str:
+    """A hash of the parameter library's files (``tbcstudy/params``): a result computed from library entries
+    is stale when they change."""
+    h = hashlib.sha256()
+    for path in sorted(_PARAMS.rglob("*.toml")):
+        h.update(path.relative_to(_PARAMS).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def _freeze(obj, seen=None):
+    """Mark every ndarray reachable through dataclass fields, tuples, lists and dicts read-only: a memoised
+    result is shared by its callers, so one that wrote into it would change the others' input; this way it
+    fails loudly instead."""
+    import dataclasses
+
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        obj.flags.writeable = False
+    elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        for f in dataclasses.fields(obj):
+            _freeze(getattr(obj, f.name))
+    elif isinstance(obj, (tuple, list)):
+        for x in obj:
+            _freeze(x)
+    elif isinstance(obj, dict):
+        for x in obj.values():
+            _freeze(x)
+    return obj
+
+
+def disk_memo(name: str, key):
+    """Decorator: memoise a deterministic, picklable result in memory and on disk, in the keyed cache
+    directory (so an edit of the core, which may change the result, starts afresh).
+
+    ``key(*args, **kwargs)`` returns a ``repr``-stable description of everything the result depends on outside
+    the core's sources and the parameter library (both are in the file's key already), or None to compute
+    without memoising. The result's arrays are made read-only (see ``_freeze``). The file is written to a
+    temporary name and renamed, so concurrent processes (dask workers) never read half a file; an unreadable
+    file is recomputed. ``TBCSTUDY_JIT_CACHE=0`` or ``TBCSTUDY_DISK_MEMO=0`` keeps the in-memory part only.
+    """
+
+    def wrap(fn):
+        mem: dict = {}
+
+        @functools.wraps(fn)
+        def memoised(*args, **kwargs):
+            k = key(*args, **kwargs)
+            if k is None:
+                return fn(*args, **kwargs)
+            text = repr((name, library_key(), k))
+            digest = hashlib.sha256(text.encode()).hexdigest()[:24]
+            hit = mem.get(digest)
+            if hit is not None:
+                return hit
+            path = CACHE_DIR / "memo" / f"{name}-{digest}.pkl"
+            value = None
+            on_disk = CACHE and os.environ.get("TBCSTUDY_DISK_MEMO", "1").strip().lower() not in _OFF
+            if on_disk:
+                try:
+                    with open(path, "rb") as fh:
+                        stored_text, value = pickle.load(fh)
+                    if stored_text != text:      # a hash collision: never return another key's result
+                        value = None
+                except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError, ValueError):
+                    value = None
+            if value is None:
+                value = fn(*args, **kwargs)
+                if on_disk:
+                    try:
+                        path.parent.mkdir(parents=True, exist_ok=True)
+                        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+                        with open(tmp, "wb") as fh:
+                            pickle.dump((text, value), fh, protocol=pickle.HIGHEST_PROTOCOL)
+                        os.replace(tmp, path)
+                    except OSError:
+                        pass
+            _freeze(value)
+            if len(mem) >= _MEMO_SLOTS:
+                mem.pop(next(iter(mem)))
+            mem[digest] = value
+            return value
+
+        memoised.memo_clear = mem.clear
+        return memoised
+
+    return wrap
+
+
+# ------------------------------------------------------------------------------------------------ threads
+#: the variables that set the thread count of the BLAS/LAPACK and OpenMP runtimes numpy and scipy load
+BLAS_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
+                   "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+def pin_blas_threads(n: int = 1) -> bool:
+    """Run BLAS/LAPACK (the eigen-solves and dense products of the model build) on ``n`` threads, so that a
+    run's bytes do not depend on the machine's core count or on where it runs: a multi-threaded BLAS sums in
+    another order and moves the modes, hence every output, by ~1e-10 relative. A ``tbcstudy simulate`` and a
+    run inside a study (dask workers start with these variables at 1: ``distributed.nanny.pre-spawn-environ``)
+    then give the same bytes.
+
+    The runtimes read the variables when they are loaded, so this must run before numpy is imported; once it
+    is, threadpoolctl (if installed) limits the loaded libraries instead. Returns True when the limit is in
+    force for this process.
+    """
+    for name in BLAS_THREAD_ENV:
+        os.environ[name] = str(int(n))
+    if "numpy" not in sys.modules and "scipy" not in sys.modules:
+        return True
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return False
+    threadpool_limits(limits=int(n))
+    return True

@@ -54,6 +54,7 @@ from tbcstudy.core.integrate.coupled import (
 )
 from tbcstudy.core.integrate.loop import LinearSystem, integrate
 from tbcstudy.core.integrate.schemes import scheme_from_name
+from tbcstudy.core.jit import disk_memo
 from tbcstudy.core.structure.local_track import LocalTrack
 
 __all__ = ["RailModes", "rail_modes", "simply_supported_rail_modes", "CoupledSystem", "build_system",
@@ -148,6 +149,17 @@ def local_poles(track_entry) -> dict:
             for d in ("lateral", "vertical")}
 
 
+def _rail_modes_key(scenario, *, cutoff_hz=None, dx_m=RAIL_TABLE_DX_M, local=None):
+    # what the modes depend on besides the core's code and the library (tbcstudy.core.jit.disk_memo): the
+    # structural part of the scenario, as build_structure's own cache keys it
+    from tbcstudy.core.structure.assemble import _scenario_key
+
+    return (_scenario_key(scenario), cutoff_hz, float(dx_m), local)
+
+
+# the FE model, its modes and the local track fit take seconds and depend on the structure only: kept on disk
+# so that a fresh process (a CLI call, a dask worker) starts its first step at once
+@disk_memo("rail_modes", _rail_modes_key)
 def rail_modes(scenario, *, cutoff_hz: float | None = None, dx_m: float = RAIL_TABLE_DX_M,
                local: bool | None = None) -> RailModes:
     """The scenario's track-bridge modes from the FE model (``tbcstudy.core.structure``), tabulated at the rail
