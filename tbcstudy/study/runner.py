@@ -140,10 +140,26 @@ def execute_run(task: RunTask) -> dict[str, Any]:
         if not np.isfinite(sim_s):
             sim_s = time.perf_counter() - t0
     status = st.STATUS_FAILED if reason else st.STATUS_OK
+    tw = time.perf_counter()
     st.write_run(task.url, task.method, task.index, region, status=status, reason=reason, seconds=sim_s,
                  attempts=task.attempt + 1, storage_options=task.storage_options)
+    t1 = time.perf_counter()
+    # the cost split the service benchmark reports (the simulator's own time-stepping wall time, if it says)
+    loop_s = float(result.attrs.get("solver_integration_wall_time_s", float("nan"))) if region is not None \
+        else float("nan")
     return {"method": task.method, "index": task.index, "key": task.key, "status": status, "reason": reason,
-            "seconds": sim_s, "task_seconds": time.perf_counter() - t0, "attempt": task.attempt + 1}
+            "seconds": sim_s, "task_seconds": t1 - t0, "attempt": task.attempt + 1, "loop_seconds": loop_s,
+            "write_seconds": t1 - tw, "max_rss_mib": _max_rss_mib()}
+
+
+def _max_rss_mib() -> float:
+    """This process's peak resident memory so far (MiB; NaN where the platform does not say)."""
+    try:
+        import resource
+    except ImportError:
+        return float("nan")
+    kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return kb / (1024.0 * 1024.0) if sys.platform == "darwin" else kb / 1024.0   # bytes on macOS, KiB on Linux
 
 
 def _probe(simulator: str, scenario: dict, source: str, base_dir: str, options: dict):
