@@ -146,7 +146,8 @@ def bench_real(runs: int, workers: int) -> dict:
             "end_to_end_wall_s": total_wall, "runs_per_minute": 60.0 * runs / wall,
             "end_to_end_runs_per_minute": 60.0 * runs / total_wall,
             "parallel_efficiency": float(np.nansum(task_s)) / (workers * wall),
-            "setup_s": float(np.nanmean(sim_s - loop_s)), "loop_s": float(np.nanmean(loop_s)),
+            "setup_s": float(np.nanmean(sim_s - loop_s)), "setup_median_s": float(np.nanmedian(sim_s - loop_s)),
+            "loop_s": float(np.nanmean(loop_s)),
             "write_s": float(np.nanmean(write_s)), "task_s": float(np.nanmean(task_s)),
             "worker_peak_rss_mib": max(list(rss.values()) + [float(np.nanmax(run_rss))]),
             "stored_variables": stored}
@@ -168,7 +169,7 @@ def main(argv=None) -> int:
         print(f"runs_per_minute: {r['runs_per_minute']:.2f} 1/min")
         print(f"end_to_end_runs_per_minute: {r['end_to_end_runs_per_minute']:.2f} 1/min")
         print(f"parallel_efficiency: {r['parallel_efficiency']:.3f} 1")
-        for k in ("task_s", "setup_s", "loop_s", "write_s"):
+        for k in ("task_s", "setup_s", "setup_median_s", "loop_s", "write_s"):
             print(f"{k}: {r[k]:.3f} s")
         print(f"worker_peak_rss_mib: {r['worker_peak_rss_mib']:.0f} MiB")
         print(f"stored_variables: {', '.join(r['stored_variables'])}")
