@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import importlib
 
+# first: numba's cache directory is keyed by the core's sources before any kernel module is decorated (jit.py)
+from tbcstudy.core import jit as jit
+
 _LAZY = {"build_model": "tbcstudy.core.model.build:build_model", "Model": "tbcstudy.core.model.parts:Model"}
 
 __all__ = list(_LAZY)

@@ -66,6 +66,7 @@ from tbcstudy.core.integrate.coupled import (
 )
 from tbcstudy.core.integrate.loop import LinearSystem, integrate
 from tbcstudy.core.integrate.schemes import scheme_from_name
+from tbcstudy.core.jit import disk_memo
 from tbcstudy.core.model.build import build_model
 from tbcstudy.core.model.parts import Model, Outputs, TrackBridge, Train
 from tbcstudy.core.response import Response, RunStatus
@@ -167,6 +168,15 @@ def rail_modes(scenario, *, cutoff_hz: float | None = None, dx_m: float = RAIL_T
     return _rail_modes(tb, cutoff_hz=cutoff_hz, dx_m=dx_m, local=local)
 
 
+def _rail_modes_key(tb: TrackBridge, *, cutoff_hz=None, dx_m=RAIL_TABLE_DX_M, local=None):
+    # what the modes depend on besides the core's code and the library (tbcstudy.core.jit.disk_memo): the
+    # structure (TrackBridge is a frozen dataclass of numbers and names: its repr describes it exactly)
+    return (repr(tb), cutoff_hz, float(dx_m), local)
+
+
+# the FE model, its modes and the local track fit take seconds and depend on the structure only: kept on disk
+# so that a fresh process (a CLI call, a dask worker) starts its first step at once
+@disk_memo("rail_modes", _rail_modes_key)
 def _rail_modes(tb: TrackBridge, *, cutoff_hz: float | None, dx_m: float, local: bool | None) -> RailModes:
     t0 = time.perf_counter()
     structure = build_structure(tb)

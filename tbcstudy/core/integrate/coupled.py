@@ -62,6 +62,7 @@ from tbcstudy.core.contact.kernel import J_XD, W_DRW, W_LWRRD, W_N, W_P, W_Q, Co
 from tbcstudy.core.contact.registry import WheelKinematics, contact_forces
 from tbcstudy.core.integrate.kernels import run_chunk
 from tbcstudy.core.integrate.stops import bump_stop_forces, bump_stop_jacobian
+from tbcstudy.core.jit import CACHE, static
 
 __all__ = ["coupled_force", "coupled_record", "CoupledArgs", "TrainArrays", "RailTable", "IrregularityTable",
            "GroundMotion", "LocalTrackArrays", "LocalTrackWork", "StopArrays", "ForceWork", "Derailment",
@@ -219,9 +220,9 @@ E_FLAG, E_WHEEL, E_TIME, E_MECH, E_DRW = range(5)
 MECH_FLANGE_CLIMB, MECH_LIFT_OFF = 1, 2
 MECHANISMS = {MECH_FLANGE_CLIMB: "flange_climb", MECH_LIFT_OFF: "lift_off"}
 STATUS_DERAILED = 4
-# numba's disk cache does not notice edits in the modules these functions call (the contact kernel), so a stale
-# cache would silently run old contact code; compile per process (about 10 s) until those modules settle
-_CACHE = False
+# numba's disk cache checks only a function's own file, but these link the contact kernel's code: the cache
+# directory is keyed by every core source (tbcstudy.core.jit), so an edit there cannot leave stale code here
+_CACHE = CACHE
 # local track: LocalTrackWork.ctl entries (mode, inner contact evaluations, force evaluations whose inner
 # iteration hit the cap, the cap, whether rel_prev and the condensed Jacobian hold a previous evaluation), the
 # modes, and the tolerance on the rail-head displacement mismatch
@@ -739,9 +740,13 @@ def coupled_record(k, t, u, v, a, fa, ra):
     return None
 
 
+# the callbacks as values that keep coupled_chunk cachable (a plain dispatcher value is a process address)
+_FORCE, _RECORD = static(coupled_force), static(coupled_record)
+
+
 @njit(cache=_CACHE)
 def coupled_chunk(k0, k1, stepping, lin, state, ctl, work, fa, ra):
     """``kernels.run_chunk`` specialised to the coupled force/record functions, as a module-level function so
     numba can cache its compiled code on disk (a loop taking the functions as arguments is recompiled in
     every process)."""
-    return run_chunk(k0, k1, stepping, lin, state, ctl, work, coupled_force, fa, coupled_record, ra)
+    return run_chunk(k0, k1, stepping, lin, state, ctl, work, _FORCE, fa, _RECORD, ra)

@@ -21,6 +21,7 @@ import numpy as np
 from tbcstudy.core.integrate.kernels import run_chunk
 from tbcstudy.core.integrate.loop import LinearSystem, integrate
 from tbcstudy.core.integrate.schemes import scheme_from_name
+from tbcstudy.core.jit import CACHE, static
 from tbcstudy.core.model.build import build_model
 from tbcstudy.core.model.parts import LoadModel, Train
 from tbcstudy.core.response import Response, RunStatus
@@ -110,13 +111,16 @@ def moving_load_record(k, t, u, v, a, fargs, rargs):
     return None
 
 
-# not cached on disk: passing the force and record dispatchers on to run_chunk embeds their addresses in the
-# compiled code (numba: "uses dynamic globals"), as for the coupled solver's chunk; it compiles once per process
-@nb.njit(cache=False)
+# the callbacks as static() values: a dispatcher passed as a plain value would embed its process address in the
+# compiled code, which numba refuses to cache ("uses dynamic globals"; tbcstudy.core.jit.static)
+_FORCE, _RECORD = static(moving_load_force), static(moving_load_record)
+
+
+@nb.njit(cache=CACHE)
 def moving_load_chunk(k0, k1, stepping, lin, state, ctl, work, fargs, rargs):
-    """``kernels.run_chunk`` specialised to the moving-load force/record functions (compiled once per process and
-    reused by every run, where ``run_chunk`` called with the functions as arguments would compile per call site)."""
-    return run_chunk(k0, k1, stepping, lin, state, ctl, work, moving_load_force, fargs, moving_load_record, rargs)
+    """``kernels.run_chunk`` specialised to the moving-load force/record functions (cached on disk and reused by
+    every run, where ``run_chunk`` called with the functions as arguments would compile per call site)."""
+    return run_chunk(k0, k1, stepping, lin, state, ctl, work, _FORCE, fargs, _RECORD, rargs)
 
 
 def _failed(s, reason: str, wall0: float) -> Response:
