@@ -82,6 +82,10 @@ OPTIONAL_IMPORTS = {
     ("tbcstudy/study/report.py", "tbcstudy.plots.report"),
     ("tbcstudy/study/compare.py", "tbcstudy.plots.compare"),
 }
+# third-party imports a layer may make only where the package is optional (a try/except ImportError with a comment)
+OPTIONAL_THIRD_PARTY = {
+    ("tbcstudy/core/jit.py", "threadpoolctl"),
+}
 # import circles being removed on other branches (the lead removes these marks when they merge): members of each
 KNOWN_CIRCLES = [
     # not removed on wave4-layers (see its report): the study modules' function-level imports of each other
@@ -154,6 +158,9 @@ def test_every_layer_imports_only_what_design_md_allows():
                         continue
                 if not ok:
                     offenders.append(f"{_rel(path)}:{line}: {layer} imports {name}")
+            elif (_rel(path), top) in OPTIONAL_THIRD_PARTY:
+                if not lines[line - 2].lstrip().startswith("#"):
+                    offenders.append(f"{_rel(path)}:{line}: optional import of {name} lacks its comment")
             elif top not in STDLIB and top not in third:
                 offenders.append(f"{_rel(path)}:{line}: {layer} imports {name}")
     assert not offenders, "\n".join(offenders)

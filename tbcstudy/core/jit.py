@@ -340,6 +340,7 @@ def pin_blas_threads(n: int = 1) -> bool:
     if "numpy" not in sys.modules and "scipy" not in sys.modules:
         return True
     try:
+        # optional dependency (not required by the core): limits the runtimes already loaded, when installed
         from threadpoolctl import threadpool_limits
     except ImportError:
         return False
