@@ -82,12 +82,10 @@ OPTIONAL_IMPORTS = {
     ("tbcstudy/study/report.py", "tbcstudy.plots.report"),
     ("tbcstudy/study/compare.py", "tbcstudy.plots.compare"),
 }
-# import circles being removed on other branches (the lead removes these marks when they merge): members of each
-KNOWN_CIRCLES = [
-    # not removed on wave4-layers (see its report): the study modules' function-level imports of each other
-    {"tbcstudy.study.analysis", "tbcstudy.study.design", "tbcstudy.study.spec", "tbcstudy.study.store",
-     "tbcstudy.study.sweep"},
-]
+# import circles being removed on other branches (the lead removes these marks when they merge): members of each.
+# None is left: the study layer's last one went on wave4-study (study.sweep's parts moved to coords, spec, design
+# and store; sweep sits above them all).
+KNOWN_CIRCLES: list[set[str]] = []
 
 
 def _modules() -> dict[str, Path]:
@@ -176,6 +174,12 @@ def _circles() -> list[set[str]]:
     # the study's numbers (plots.compare -> study.compare), the study finds the drawing only when asked to draw
     graph = {m: {n for n, _ in _imports(m, p) if n in MODULES and n != m and (_rel(p), n) not in OPTIONAL_IMPORTS}
              for m, p in MODULES.items()}
+    return _strongly_connected(graph)
+
+
+def _strongly_connected(graph: dict[str, set[str]]) -> list[set[str]]:
+    """The import circles of a graph (module -> modules it imports): its strongly connected components of more
+    than one module (Tarjan)."""
     index, low, stack, on, out = {}, {}, [], set(), []
     sys.setrecursionlimit(10_000)
 
@@ -213,9 +217,18 @@ def test_no_import_circle_between_tbcstudy_modules_counting_imports_inside_funct
     assert not new, "import circles: " + "; ".join(" <-> ".join(c) for c in new)
 
 
-def test_the_circle_check_finds_a_circle():
-    # not vacuous: the check sees function-level imports (spec -> sweep inside functions closes a study circle)
-    assert any("tbcstudy.study.sweep" in c for c in _circles())
+def test_the_circle_check_finds_a_circle_closed_by_an_import_inside_a_function(tmp_path):
+    # not vacuous now that the package has no circle: the same reading of imports and the same search find one
+    # that an import inside a function closes (a -> b at module level, b -> a in a function), and not a chain
+    files = {"a": "from tbcfake.b import helper\n",
+             "b": "def helper():\n    from tbcfake.a import thing\n\n    return thing\n",
+             "c": "import tbcfake.a\n"}
+    modules = {}
+    for name, text in files.items():
+        (tmp_path / f"{name}.py").write_text(text, encoding="utf-8")
+        modules[f"tbcfake.{name}"] = tmp_path / f"{name}.py"
+    graph = {m: {n for n, _ in _imports(m, p) if n in modules and n != m} for m, p in modules.items()}
+    assert _strongly_connected(graph) == [{"tbcfake.a", "tbcfake.b"}]
 
 
 def test_version_is_declared_once_in_a_leaf():

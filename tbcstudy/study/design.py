@@ -25,15 +25,17 @@ hypercube of the union when each size divides the next, as close to one as the s
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from tbcstudy.study.keys import run_key
+from tbcstudy.study.keys import plain, run_key, sha256_hex
 
 # what scenario a run's values give is part of the study file's meaning (spec); re-exported here for the callers
-from tbcstudy.study.spec import Study, StudyError, _base_value, overrides_for, pga_overrides  # noqa: F401
+from tbcstudy.study.spec import PGA_KEY, Study, StudyError, _base_value, overrides_for, pga_overrides  # noqa: F401
 
 METHOD_CODES = {"pem": 0, "mc": 1, "sweep": 2}
 METHOD_NAMES = {"pem": "point estimate method", "mc": "Monte Carlo", "sweep": "deterministic sweep"}
@@ -50,7 +52,7 @@ class Design:
     scenarios : tuple of Scenario, one per run (base scenario after overrides)
     keys : tuple of run keys (sha256 hex)
     point, sample : ndarray (n_runs,) int64 with a sweep: the run's sweep point and its index within the point
-        (None without a sweep; see tbcstudy.study.sweep)
+        (None without a sweep; see build_sweep_design)
     """
 
     method: str
@@ -101,7 +103,7 @@ def _mc_values(study: Study, spawn_key: tuple[int, ...] = ()) -> tuple[dict[str,
     k = len(study.variables)
     if k == 0:  # the randomness is in the per-run seeds only (seeds_drive)
         return {}, np.full(mc.samples, 1.0 / mc.samples)
-    # spawn_key: a sweep point's identity, so each point draws its own samples (tbcstudy.study.sweep); the draw
+    # spawn_key: a sweep point's identity, so each point draws its own samples (build_sweep_design); the draw
     # is the stochastic layer's (stochastic.sampling.uniform_sample), nested LHS stages added to it
     seed = np.random.SeedSequence(mc.seed, spawn_key=spawn_key)
     if mc.sampling == "lhs":
@@ -154,8 +156,6 @@ def build_design(study: Study, method: str, *, progress=None) -> Design:
     if method not in study.methods:
         raise ValueError(f"the study has no {method!r} design; it has {list(study.methods)}")
     if getattr(study, "sweep", None) is not None:
-        from tbcstudy.study.sweep import build_sweep_design
-
         return build_sweep_design(study, method)
     values, weights = _pem_values(study) if method == "pem" else _mc_values(study)
     n = len(weights)
@@ -177,3 +177,81 @@ def build_design(study: Study, method: str, *, progress=None) -> Design:
         keys.append(run_key(s, int(seeds[i]), simulator=sim))
     return Design(method, values, np.asarray(weights, dtype=float), seeds, tuple(overrides), tuple(scenarios),
                   tuple(keys))
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The runs of a study with a [sweep] (spec.SweepSpec): each sweep point gets its own PEM rule, Monte-Carlo
+# samples or single run, seeded by the point's identity
+
+
+def point_id(point: Mapping[str, Any]) -> int:
+    """A sweep point's identity: 64 bits of the hash of its (normalised) values, independent of its position."""
+    return int(sha256_hex(plain(dict(point)))[:16], 16)
+
+
+def point_overrides(scenario, point: Mapping[str, Any]) -> dict[str, Any]:
+    """The scenario overrides of one sweep point (``earthquake.pga_g`` expanded to its three components)."""
+    out: dict[str, Any] = {}
+    for k, v in point.items():
+        if k == PGA_KEY:
+            out.update(pga_overrides(scenario, v))
+    for k, v in point.items():
+        if k != PGA_KEY:
+            out[k] = v
+    return out
+
+
+def build_sweep_design(study: Study, method: str) -> Design:
+    """The runs of ``method`` ("pem", "mc" or "sweep") over every sweep point, as one Design.
+
+    Each point gets the whole PEM rule (weights summing to 1 within the point), its own Monte-Carlo samples
+    (weights 1 / samples) or, for "sweep", one run of weight 1; seeds and samples depend on the point's
+    identity (:func:`point_id`), not on its position.
+    """
+    code = METHOD_CODES[method]
+    sim = study.simulator_identity()
+    values: dict[str, list] = {v.name: [] for v in study.variables}
+    weights, seeds, overrides, scenarios, keys, points, samples = [], [], [], [], [], [], []
+    pem_values = _pem_values(study) if method == "pem" else None  # the same rule at every point
+    for p_index, point in enumerate(study.sweep.points()):
+        over = point_overrides(study.scenario, point)
+        base = dataclasses.replace(study, scenario=study.scenario.replace(**over))
+        pid = point_id(point)
+        if method == "pem":
+            vals, w = pem_values
+        elif method == "mc":
+            vals, w = _mc_values(base, spawn_key=(pid,))
+        else:
+            vals, w = {}, np.ones(1)
+        for j in range(len(w)):
+            seed = int(np.random.SeedSequence(study.seed, spawn_key=(code, pid, j)).generate_state(1)[0])
+            o = {**over, **overrides_for(base, {n: vals[n][j] for n in vals})}
+            for k in study.seeds_drive:
+                o[k] = seed
+            s = study.scenario.replace(**o)
+            for n in values:
+                values[n].append(vals[n][j])
+            weights.append(float(w[j]))
+            seeds.append(seed)
+            overrides.append(o)
+            scenarios.append(s)
+            keys.append(run_key(s, seed, simulator=sim))
+            points.append(p_index)
+            samples.append(j)
+    return Design(method, {n: np.asarray(v, dtype=float) for n, v in values.items()}, np.asarray(weights),
+                  np.asarray(seeds, dtype=np.int64), tuple(overrides), tuple(scenarios), tuple(keys),
+                  point=np.asarray(points, dtype=np.int64), sample=np.asarray(samples, dtype=np.int64))
+
+
+def reorder(design: Design, order) -> Design:
+    """The design with its runs in ``order`` (indices into it)."""
+    order = np.asarray(order, dtype=int)
+
+    def pick(x):
+        return None if x is None else np.asarray(x)[order]
+
+    return dataclasses.replace(
+        design, values={k: v[order] for k, v in design.values.items()}, weights=design.weights[order],
+        seeds=design.seeds[order], overrides=tuple(design.overrides[i] for i in order),
+        scenarios=tuple(design.scenarios[i] for i in order), keys=tuple(design.keys[i] for i in order),
+        point=pick(design.point), sample=pick(design.sample))

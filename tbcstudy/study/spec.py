@@ -51,7 +51,10 @@ takes one).
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+import itertools
+import keyword
 import math
 import os
 import tomllib
@@ -62,6 +65,8 @@ from types import MappingProxyType
 from typing import Any
 
 from tbcstudy.core.constants import COMPONENTS
+from tbcstudy.core.model.errors import ScenarioError  # a leaf: the [sweep] values are checked by the scenario
+from tbcstudy.study.coords import RESERVED, coordinate_names
 from tbcstudy.study.keys import canonical_json, plain, sha256_hex
 
 DEFAULT_SIMULATOR = "tbcstudy.api:simulate"
@@ -173,7 +178,7 @@ class Study:
     description: str = ""
     source: str = "<mapping>"
     text: str = ""
-    sweep: Any = None   # a tbcstudy.study.sweep.SweepSpec, or None
+    sweep: Any = None   # a SweepSpec (the [sweep] table, below), or None
     allow_simulator: bool = field(default=False, compare=False)   # a non-registered simulator was allowed
     scenario_overrides: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}), compare=False)
 
@@ -613,8 +618,6 @@ def load_study(path_or_mapping: str | os.PathLike | Mapping[str, Any], *, overri
             raise StudyError(src, f"seeds_drive[{i}]", k, "an integer seed key of the scenario")
     sweep = None
     if "sweep" in data:
-        from tbcstudy.study.sweep import parse_sweep
-
         sweep = parse_sweep(data["sweep"], scenario, src, driven=driven, seeds_drive=seeds_drive)
     name = data.get("name", Path(src).stem if src != "<mapping>" else "study")
     if not isinstance(name, str):
@@ -625,8 +628,6 @@ def load_study(path_or_mapping: str | os.PathLike | Mapping[str, Any], *, overri
                   name=name, description=str(data.get("description", "")), source=src, text=text, sweep=sweep,
                   allow_simulator=allow_simulator and simulator not in _registered_specs(simulator, src),
                   scenario_overrides=MappingProxyType(dict(overrides or {})))
-    from tbcstudy.study.sweep import check_coordinate_names
-
     check_coordinate_names(study)
     # Check every driven key against the scenario's own validation now, at a central value of its variable,
     # so a bad key is found before the first run.
@@ -698,3 +699,168 @@ def overrides_for(study: Study, values: dict[str, float]) -> dict[str, Any]:
             current = _base_value(study.scenario, v.drives)
             out[v.drives] = int(round(x)) if isinstance(current, int) else x
     return out
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The [sweep] table: deterministic values of scalar scenario keys (the runs over them: design.build_sweep_design)
+
+MAX_POINTS = 100_000
+SWEEP_KINDS = ("grid", "zip")
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated ``[sweep]``: (dotted key, values) pairs of the grid and of the zipped lists.
+
+    Values are normalised to what the scenario stores (``200`` -> ``200.0`` for a float key), so equal sweeps
+    give equal points, seeds and run keys however they were written.
+    """
+
+    grid: tuple[tuple[str, tuple], ...] = ()
+    zip: tuple[tuple[str, tuple], ...] = ()
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(k for k, _ in self.grid) + tuple(k for k, _ in self.zip)
+
+    def points(self) -> list[dict[str, Any]]:
+        """One mapping (dotted key -> value) per sweep point, in the store's order."""
+        axes = [[((k, v),) for v in values] for k, values in self.grid]
+        if self.zip:
+            n = len(self.zip[0][1])
+            axes.append([tuple((k, values[i]) for k, values in self.zip) for i in range(n)])
+        return [dict(itertools.chain.from_iterable(combo)) for combo in itertools.product(*axes)]
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {}
+        if self.grid:
+            d["grid"] = {k: list(v) for k, v in self.grid}
+        if self.zip:
+            d["zip"] = {k: list(v) for k, v in self.zip}
+        return d
+
+    def shape_dict(self) -> dict[str, Any]:
+        """The sweep without its values: what may not change when a sweep grows."""
+        return {"grid": [k for k, _ in self.grid], "zip": [k for k, _ in self.zip]}
+
+
+def _scalar_at(scenario, dotted: str):
+    node: Any = scenario
+    for part in dotted.split("."):
+        node = getattr(node, part)
+    return node
+
+
+def _normalise(scenario, key: str, value, src: str, path: str):
+    """The value as the scenario stores it, or StudyError naming the key path, the value and what is allowed."""
+    if not isinstance(value, bool | int | float | str):
+        raise StudyError(src, path, value, "a sweep value is a number, a string or a boolean")
+    if key == PGA_KEY:
+        if isinstance(value, str):
+            raise StudyError(src, path, value, "the lateral PGA in g, a number >= 0 (the three components keep "
+                                               "the base scenario's ratios)")
+        if max(float(getattr(scenario.earthquake.pga_g, c)) for c in PGA_COMPONENTS) <= 0.0:
+            raise StudyError(src, path, value, "the base scenario's earthquake.pga_g is all zero: no ratios to "
+                                               "keep; sweep earthquake.pga_g.lateral (or another component)")
+        overrides = pga_overrides(scenario, float(value))
+    else:
+        overrides = {key: value}
+    try:
+        s = scenario.replace(**overrides)
+    except ScenarioError as exc:
+        where = "" if exc.key == key else f" ({exc.key})"
+        raise StudyError(src, path, value, f"rejected by the scenario{where}: {exc.allowed}") from None
+    if key == PGA_KEY:
+        return float(value)
+    stored = _scalar_at(s, key)
+    if isinstance(stored, tuple | list | dict) or dataclasses.is_dataclass(stored):
+        raise StudyError(src, path, value, f"{key} is not a scalar key of the scenario; a sweep sets numbers, "
+                                           "strings or booleans (e.g. train.speed_kmh, earthquake.pga_g.lateral)")
+    return stored
+
+
+def _flatten(table: Mapping, prefix: str = "") -> dict[str, Any]:
+    """Nested tables to dotted keys: TOML reads ``train.speed_kmh = [...]`` (unquoted) as a nested table."""
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def parse_sweep(table, scenario, src: str, *, driven=(), seeds_drive=()) -> SweepSpec:
+    """Validate a ``[sweep]`` table against the base scenario; StudyError names file, key path, value, allowed.
+
+    driven : scenario keys set by the study's random variables; seeds_drive : keys set to each run's seed.
+    Neither may be swept (nor a key inside or above one of them).
+    """
+    table = _table(table, src, "sweep")
+    _unknown(table, SWEEP_KINDS, src, "sweep")
+    if not any(table.get(k) for k in SWEEP_KINDS):
+        raise StudyError(src, "sweep", dict(table), "a non-empty grid = {key = [values]} and/or zip = {...}")
+    parts: dict[str, tuple[tuple[str, tuple], ...]] = {}
+    seen: dict[str, str] = {}
+    for kind in SWEEP_KINDS:
+        entries = []
+        for key, values in _flatten(_table(table.get(kind, {}), src, f"sweep.{kind}")).items():
+            path = f'sweep.{kind}."{key}"'
+            if key in seen:
+                raise StudyError(src, path, values, f"already swept in sweep.{seen[key]}; a key is swept once")
+            for other in (*driven, *seeds_drive):
+                if key == other or key.startswith(other + ".") or other.startswith(key + "."):
+                    by = "a random variable (drives)" if other in driven else "seeds_drive"
+                    raise StudyError(src, path, values, f"{other!r} is set by {by}; sweep another key")
+            if not isinstance(values, list) or not values:
+                raise StudyError(src, path, values, "a non-empty list of values, e.g. [200.0, 250.0, 300.0]")
+            norm = tuple(_normalise(scenario, key, v, src, f"{path}[{i}]") for i, v in enumerate(values))
+            if len(set(norm)) < len(norm):
+                dup = next(v for v in norm if norm.count(v) > 1)
+                raise StudyError(src, path, values, f"{dup!r} appears twice; each value once")
+            if kind == "zip" and entries and len(norm) != len(entries[0][1]):
+                first, n = entries[0][0], len(entries[0][1])
+                raise StudyError(src, path, values, f"zipped lists have equal lengths: {len(norm)} values here, "
+                                                    f"{n} in sweep.zip.\"{first}\"")
+            seen[key] = kind
+            entries.append((key, norm))
+        parts[kind] = tuple(entries)
+    spec = SweepSpec(grid=parts["grid"], zip=parts["zip"])
+    n = math.prod(len(v) for _, v in spec.grid) * (len(spec.zip[0][1]) if spec.zip else 1)
+    if n > MAX_POINTS:
+        raise StudyError(src, "sweep", spec.to_dict(), f"{n} points; allowed: <= {MAX_POINTS}")
+    return spec
+
+
+def check_coordinate_names(study) -> None:
+    """Every per-run value gets a distinct Python-identifier coordinate: random variable names are identifiers,
+    none is reserved, none takes the name of another key's coordinate (except the key it drives)."""
+    keys = scenario_keys(study)
+    names = coordinate_names(keys)
+    for v in study.variables:
+        path = f"variables.{v.name}"
+        if not v.name.isidentifier() or keyword.iskeyword(v.name):
+            raise StudyError(study.source, path, v.name, "a random variable's name is a Python identifier "
+                                                         "(letters, digits, _), e.g. magnitude")
+        if v.name in RESERVED:
+            raise StudyError(study.source, path, v.name, f"reserved; not one of {', '.join(RESERVED)}")
+        clash = [k for k, n in names.items() if n == v.name and k != v.drives]
+        if clash:
+            raise StudyError(study.source, path, v.name, f"is the coordinate name of scenario key {clash[0]!r}; "
+                                                         "choose another name")
+    for k, n in names.items():
+        if n in RESERVED:
+            raise StudyError(study.source, k, n, f"its coordinate name is reserved ({', '.join(RESERVED)})")
+
+
+def scenario_keys(study) -> list[str]:
+    """The dotted scenario keys a run of the study may set: PGA components, driven keys, seed keys, swept keys."""
+    keys: list[str] = []
+    for v in study.variables:
+        keys += [f"{PGA_KEY}.{c}" for c in PGA_COMPONENTS] if v.drives == PGA_KEY else [v.drives]
+    keys += list(study.seeds_drive)
+    sweep = getattr(study, "sweep", None)
+    for k in sweep.keys if sweep is not None else ():
+        keys += [k] + ([f"{PGA_KEY}.{c}" for c in PGA_COMPONENTS] if k == PGA_KEY else [])
+    return list(dict.fromkeys(keys))

@@ -5,7 +5,7 @@ Layout (INTERFACE.md "Study file and store")::
     /                 attrs: study (the study file text), study_fingerprint, study_source, tbcstudy_version,
                       created, updated, simulator, scenario (base scenario TOML), template_complete
     pem/, mc/, sweep/ run x time x ... responses; per-run inputs as (run,) coordinates with identifier names
-                      and units (tbcstudy.study.sweep.run_coordinates: random variables, the scenario keys they
+                      and units (run_coordinates, below: random variables, the scenario keys they
                       set, seed, sweep point), the same scenario keys as dotted-name variables (0.2.0's), run_key,
                       weight, status (int8, flag_meanings), reason (fixed-width strings), run_seconds, attempts;
                       chunk run = 1
@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import json
 import os
 import warnings
 from collections.abc import Mapping
@@ -38,6 +39,10 @@ import zarr
 
 from tbcstudy.core.response import STORE_CODES, RunStatus
 from tbcstudy.data.schema import RUN_STATUS, complete_attrs
+from tbcstudy.study.coords import coordinate_name, coordinate_names, units_of
+from tbcstudy.study.design import METHOD_NAMES
+from tbcstudy.study.keys import canonical_json, plain, sha256_hex
+from tbcstudy.study.spec import scenario_keys
 
 # the store's int8 codes of the core's run statuses (tbcstudy.core.response.STORE_CODES)
 STATUS_MISSING, STATUS_OK, STATUS_FAILED = (STORE_CODES[s] for s in (RunStatus.MISSING, RunStatus.OK, RunStatus.FAILED))
@@ -184,9 +189,6 @@ def response_variables(result: xr.Dataset, wanted) -> list[str]:
 
 
 def _run_inputs(study, design) -> xr.Dataset:
-    from tbcstudy.study.design import METHOD_NAMES
-    from tbcstudy.study.sweep import REASON_CHARS, _string_array, run_coordinates
-
     n = len(design)
     data = {}
     # the dotted-name variables of 0.2.0, kept for their readers; the (run,) coordinates with identifier names
@@ -215,10 +217,6 @@ def create_store(url: str, study, designs: Mapping[str, Any], result: xr.Dataset
     result : one run's output (or the simulator's template) giving the responses' variables, dims and coords.
     between : optional callable(method) called after each method's group is written (fault-injection tests)
     """
-    from tbcstudy.study.sweep import fixed_width_strings
-    from tbcstudy.study.sweep import group_attrs as sweep_group_attrs
-    from tbcstudy.study.sweep import root_attrs as sweep_root_attrs
-
     _clear_keeping_lock(url, storage_options)
     root = _open_root(url, "a", storage_options)
     root.attrs.update({
@@ -252,8 +250,6 @@ def create_store(url: str, study, designs: Mapping[str, Any], result: xr.Dataset
 
 def _provenance(study) -> dict[str, Any]:
     """Root attributes that say how the study was admitted and changed: kept beside the study text."""
-    from tbcstudy.study.keys import canonical_json
-
     return {"growth_fingerprint": study.growth_fingerprint(), "simulator_trust": study.simulator_trust(),
             "scenario_overrides": canonical_json(dict(study.scenario_overrides)), "analysis_complete": False}
 
@@ -441,8 +437,6 @@ def read_run_table(url: str, method: str, storage_options: Mapping | None = None
 def write_run(url: str, method: str, index: int, result: xr.Dataset | None, *, status: int, reason: str,
               seconds: float, attempts: int, storage_options: Mapping | None = None) -> None:
     """Write one run's region: its responses (if any), then its status (the commit marker)."""
-    from tbcstudy.study.sweep import REASON_CHARS, _string_array, fixed_width_strings
-
     region = {"run": slice(index, index + 1)}
     so = storage_options or None
     # fixed-width since the run coordinates; a store made before keeps its variable-length strings
@@ -493,8 +487,6 @@ def finish_store(url: str, storage_options: Mapping | None = None, *, analysed: 
     at the end)."""
     root = _open_root(url, "r+", storage_options)
     root.attrs.update({"updated": now(), "analysis_complete": bool(analysed)})
-    from tbcstudy.study.sweep import fixed_width_strings
-
     with warnings.catch_warnings(), fixed_width_strings():  # "consolidated metadata is not part of the v3
         warnings.simplefilter("ignore", UserWarning)          # spec": known, wanted; and the lock file beside it
         zarr.consolidate_metadata(root.store, path=root.path or None, zarr_format=3)
@@ -517,3 +509,100 @@ def open_store(url: str | os.PathLike, *, storage_options: Mapping | None = None
         tree = xr.open_datatree(url, engine="zarr", consolidated=consolidated, zarr_format=3,
                                 storage_options=storage_options or None)
     return tree
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Fixed-width strings, the (run,) coordinates of a method group, and the attributes a sweep adds
+
+REASON_CHARS = 1024  # a failure reason is stored in fixed-width strings (see _run_inputs), cut beyond
+
+
+@contextlib.contextmanager
+def fixed_width_strings():
+    """Writes of fixed-width strings without zarr's warning that their v3 encoding has no written spec yet
+    (zarr-python reads what it wrote; the alternative, variable-length strings, opens as StringDType)."""
+    from zarr.errors import UnstableSpecificationWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnstableSpecificationWarning)
+        yield
+
+
+def _string_array(values, width: int | None = None) -> np.ndarray:
+    """Fixed-width unicode: round-trips through zarr v3 and opens as ``<U``, which ``where(..., drop=True)``,
+    ``groupby`` and ``to_dataframe`` handle (numpy's StringDType, what variable-length strings open as, cannot
+    be promoted to hold NaN)."""
+    values = [str(v) for v in values]
+    n = max([width or 1, *(len(v) for v in values)])
+    return np.array(values, dtype=f"<U{n}")
+
+
+def run_coordinates(study, design) -> dict[str, tuple]:
+    """name -> (dims, values, attrs) of the (run,) coordinates of a method group: random variables, the
+    scenario keys each run set (attribute ``scenario_key``), the run's seed and, with a sweep, the sweep point
+    and the index within it. Each has ``units`` and a ``role``."""
+    table = design.override_table()
+    names = coordinate_names(scenario_keys(study) + [k for k in table if k not in scenario_keys(study)])
+    coords: dict[str, tuple] = {}
+    for v in study.variables:
+        if names.get(v.drives) == v.name:
+            continue  # the driven key's coordinate has this name and holds what the run used
+        units = "g" if v.is_direct_pga else (units_of(coordinate_name(v.drives)) if v.attenuation is None else "1")
+        coords[v.name] = ("run", design.values[v.name], {
+            "long_name": f"random variable {v.name} ({v.distribution})", "units": units, "drives": v.drives,
+            "role": "random_variable"})
+    for key, values in table.items():
+        name = names[key]
+        values = _string_array(values, 16) if values.dtype.kind in "UO" else values
+        attrs = {"long_name": f"scenario key {key} of the run", "scenario_key": key, "role": "scenario_key"}
+        if values.dtype.kind in "iuf":
+            attrs["units"] = units_of(name)
+        coords[name] = ("run", values, attrs)
+    sweep = getattr(study, "sweep", None)
+    if sweep is not None and design.point is not None:
+        points = sweep.points()
+        for key in sweep.keys:
+            if key not in table:  # earthquake.pga_g: the runs record its components; the swept value too
+                coords[names[key]] = ("run", np.array([float(points[p][key]) for p in design.point]), {
+                    "long_name": f"swept scenario key {key} of the run", "scenario_key": key, "units": "g",
+                    "role": "scenario_key"})
+    coords["seed"] = ("run", design.seeds, {"long_name": "per-run seed (SeedSequence of the study seed)",
+                                            "units": "1", "role": "seed"})
+    if design.point is not None:
+        coords["sweep_point"] = ("run", design.point, {"long_name": "index of the run's sweep point",
+                                                       "units": "1", "role": "sweep"})
+        coords["sample"] = ("run", design.sample, {
+            "long_name": "index of the run within its sweep point (PEM point or Monte-Carlo sample)",
+            "units": "1", "role": "sweep"})
+    return coords
+
+
+def sweep_group_attrs(study) -> dict[str, Any]:
+    """Attributes of a method group that :func:`tbcstudy.study.sweep.unstack_sweep` reads (JSON text: zarr
+    attributes are JSON): the sweep, its dimensions (one per grid key, named after its coordinate, and
+    ``zip_point`` for the zipped rows) and the coordinates of the zipped keys."""
+    sweep = getattr(study, "sweep", None)
+    if sweep is None:
+        return {}
+    names = coordinate_names(scenario_keys(study))
+    dims = [names[k] for k, _ in sweep.grid] + (["zip_point"] if sweep.zip else [])
+    return {"sweep": json.dumps(plain(sweep.to_dict())), "sweep_dims": json.dumps(dims),
+            "sweep_zip_coordinates": json.dumps([names[k] for k, _ in sweep.zip])}
+
+
+def core_fingerprint(study) -> str | None:
+    """Hash of the study with its sweep's values left out: two studies with the same core fingerprint differ
+    only in the values they sweep, so one store can grow from the first to the second. None without a sweep."""
+    sweep = getattr(study, "sweep", None)
+    if sweep is None:
+        return None
+    d = study.to_dict()
+    d["sweep"] = sweep.shape_dict()
+    return sha256_hex(d)
+
+
+def sweep_root_attrs(study) -> dict[str, Any]:
+    """Root attributes a sweep adds: its core fingerprint (what :func:`tbcstudy.study.sweep.align_to_store`
+    compares to let a store grow)."""
+    fp = core_fingerprint(study)
+    return {} if fp is None else {"study_core_fingerprint": fp}
