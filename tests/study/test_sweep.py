@@ -340,3 +340,24 @@ def test_string_and_boolean_sweep_values_are_coordinates_you_can_select_on(tmp_p
     grid = unstack_sweep(ds, with_peaks=True)
     assert grid["lwrrd_peak"].dims == ("irregularity", "rigid_piers")
     assert set(grid.irregularity.values) == {"german_low", "german_high"}
+
+
+# 0.3.0's public names of tbcstudy.study.sweep, which now live in coords, spec, design and store (re-exported)
+SWEEP_NAMES_0_3_0 = (
+    "MAX_POINTS", "SWEEP_KINDS", "RESERVED", "GENERIC_LEAVES", "UNIT_SUFFIXES", "REASON_CHARS", "INDEX_VARIABLES",
+    "SweepSpec", "coordinate_name", "coordinate_names", "units_of", "parse_sweep", "check_coordinate_names",
+    "scenario_keys", "point_id", "point_overrides", "build_sweep_design", "reorder", "fixed_width_strings",
+    "run_coordinates", "group_attrs", "core_fingerprint", "root_attrs", "align_to_store", "peaks", "unstack_sweep",
+    "BOOKKEEPING", "run_table", "format_table", "cmd_runs", "register")
+
+
+def test_the_sweep_module_keeps_every_name_it_had_and_each_is_the_one_its_home_module_defines():
+    from tbcstudy.study import coords, design, spec, sweep
+
+    missing = [n for n in SWEEP_NAMES_0_3_0 if not hasattr(sweep, n)]
+    assert not missing, missing
+    # the same objects, not copies that could drift: the parts of a sweep each live in one module
+    assert sweep.parse_sweep is spec.parse_sweep and sweep.SweepSpec is spec.SweepSpec
+    assert sweep.coordinate_name is coords.coordinate_name and sweep.build_sweep_design is design.build_sweep_design
+    assert sweep.run_coordinates is st.run_coordinates and sweep.root_attrs is st.sweep_root_attrs
+    assert sweep.group_attrs is st.sweep_group_attrs and tbcstudy.unstack_sweep is sweep.unstack_sweep
