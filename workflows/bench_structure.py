@@ -61,7 +61,7 @@ def main(argv=None) -> int:
 
     s = _scenario()
     t0 = time.perf_counter()
-    st = _build(s, False)                                       # uncached build
+    st = _build(build_model(s).structure, False)                # uncached build
     t_build = time.perf_counter() - t0
     t0 = time.perf_counter()
     m = S.modal_model(st)
@@ -82,11 +82,11 @@ def main(argv=None) -> int:
     coef = md.newmark_coefficients(m.omega, m.zeta, dt)
     args_k = md.kernel_args(m)
     n_steps = 2000 if args.smoke else 20000
-    md.step_loop(*args_k, coef, x0, rail, zoff, v, dt, 10, 1e8)           # compile
+    md.step_loop(args_k, coef, x0, rail, zoff, v, dt, 10, 1e8)           # compile
     # start with the train on the bridge so every point has mode shapes to evaluate
     x_on = x0 + 40.0 + offsets[-1]
     t0 = time.perf_counter()
-    md.step_loop(*args_k, coef, x_on, rail, zoff, v, dt, n_steps, 1e8)
+    md.step_loop(args_k, coef, x_on, rail, zoff, v, dt, n_steps, 1e8)
     t_step = (time.perf_counter() - t0) / n_steps
     print(f"structural_step_us: {t_step * 1e6:.2f} us")
     print(f"contact_points: {len(x0)} 1")

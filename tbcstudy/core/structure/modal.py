@@ -372,10 +372,12 @@ def residual_at_points(model: ModalModel, G, x, rail, *, z_offset=0.0) -> np.nda
 
 
 @nb.njit(cache=True)
-def step_loop(x0s, lns, phis, eys, ezs, rail_line, coef, x_start, rail, zoff, v, dt, n_steps, k_contact):
+def step_loop(geometry, coef, x_start, rail, zoff, v, dt, n_steps, k_contact):
     """What one structural step of the coupled solver costs: per step the points advance by v dt, the rail
     displacement and velocity are interpolated at them, point forces (here a linear spring
-    ``-k_contact * u``) are scattered to modal forces and the modal state is advanced. Returns the final q."""
+    ``-k_contact * u``) are scattered to modal forces and the modal state is advanced. ``geometry`` is
+    ``kernel_args(model)``. Returns the final q."""
+    x0s, lns, phis, eys, ezs, rail_line = geometry
     nm = coef.shape[1]
     n = x_start.shape[0]
     q = np.zeros(nm)
