@@ -5,14 +5,17 @@ its modes below 80 Hz), German low-interference irregularity, Clough-Penzien ear
 250 km/h, dt = 1e-4 s, until the last axle leaves the bridge. Prints one line each ``name: value unit``:
 
     n_dof, n_vehicle_dof, n_modes, steps, iterations_per_step, setup_s (structure + modes + excitations),
-    compile_s (numba, first call in this process), wall_time_s (the time loop), realtime_factor (simulated
-    seconds per wall second of the time loop), peak_memory_MiB, and the cost of the track's local dynamics
-    under the wheels (``tbcstudy.core.structure.local_track``): contact evaluations per force evaluation, the
-    same run's loop without it and ``track_part_us_per_step`` (the difference per step)
+    compile_s (numba, first call in this process: ~0 with a warm disk cache), wall_time_s (the time loop),
+    realtime_factor (simulated seconds per wall second of the time loop), peak_memory_MiB, the cost per step
+    split into structure, vehicle, contact, local track, solve and the rest (``cost_*_us_per_step``), and the
+    cost of the track's local dynamics under the wheels (``tbcstudy.core.structure.local_track``): contact
+    evaluations per force evaluation, the same run's loop without it and ``track_part_us_per_step``
 
-for each scheme (Newmark with Newton iteration, Zhai explicit). ``--smoke``: 0.3 s of the same run.
+for each scheme (Newmark with Newton iteration, Zhai explicit), after ``compile_s_cold`` and ``compile_s_warm``
+(a lone ``tbcstudy simulate`` of sec44 in a fresh process, empty and warm disk cache). ``--smoke``: 0.3 s of
+the same run.
 
-    python workflows/bench_solver.py [--smoke] [--scheme newmark|zhai|both]
+    python workflows/bench_solver.py [--smoke] [--scheme newmark|zhai|both] [--no-startup]
 """
 
 from __future__ import annotations
@@ -24,13 +27,70 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))           # workflows/_solver_parts.py
+
+
+def startup_compile_s() -> dict[str, float]:
+    """A lone ``tbcstudy simulate`` of sec44 (100 steps) in a fresh process, against an empty numba/model cache
+    directory (compile_s_cold: compile + FE model + run) and again (compile_s_warm: both from the disk cache);
+    workflows/bench_startup.py has the dask worker's figures too."""
+    import os
+    import tempfile
+
+    from bench_startup import _cli_run
+
+    with tempfile.TemporaryDirectory(prefix="tbcstudy-bench-cache-") as cache_dir:
+        env = dict(os.environ, TBCSTUDY_JIT_CACHE_DIR=cache_dir)
+        env.pop("NUMBA_CACHE_DIR", None)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (str(HERE.parent), env.get("PYTHONPATH", "")) if p)
+        return {"compile_s_cold": _cli_run(env), "compile_s_warm": _cli_run(env)}
+
+
+def cost_split(system, c: dict) -> dict[str, float]:
+    """The loop's cost per step split into structure (modal rail motion under the wheels, mode-shape rows, the
+    rail forces on the modes), vehicle (loads, wheelset kinematics, bump stops), contact (the contact model's
+    evaluations), local track (its condensation around them), solve (Newton's linear algebra) and the rest
+    (the step's bookkeeping, the record), from compiled timers of each part (workflows/_solver_parts.py)
+    weighted by the run's counters."""
+    from _solver_parts import part_costs_us
+
+    from tbcstudy.core.integrate.coupled import LC_MODE, LC_PREDICT, LOCAL_DYNAMIC, LOCAL_STATIC
+    from tbcstudy.core.simulate import initial_velocity, static_state
+
+    ctl = system.fargs.local_work.ctl
+    ctl[LC_MODE], ctl[LC_PREDICT] = LOCAL_STATIC, 0         # as simulate_core starts a run
+    u0, _ = static_state(system)
+    v0 = initial_velocity(system, u0)
+    ctl[LC_MODE], ctl[LC_PREDICT] = LOCAL_DYNAMIC, 0
+    t_mid = 0.5 * float(system.time_s[-1])                  # the train on the bridge
+    parts = part_costs_us(system, u0, v0, t_mid)
+    steps = max(c["steps"], 1.0)
+    fe = c["force_evaluations"] / steps
+    ce = c["local_track_contact_evaluations"] / steps if c["n_local_track_modes_per_wheel"] else fe
+    split = {
+        "cost_structure_us_per_step": parts["structure_new_rows"] + (fe - 1.0) * parts["structure_same_rows"],
+        "cost_vehicle_us_per_step": fe * parts["vehicle"],
+        "cost_contact_us_per_step": ce * parts["contact_evaluation"],
+        "cost_local_track_us_per_step": fe * parts["local_track_overhead"] if c["n_local_track_modes_per_wheel"]
+        else 0.0,
+        "cost_solve_us_per_step": c["iterations_per_step"] * parts["solve_iteration"],
+    }
+    total = 1e6 * c["integration_wall_time_s"] / steps
+    split["cost_other_us_per_step"] = max(total - sum(split.values()), 0.0)
+    split["cost_total_us_per_step"] = total
+    return split
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true", help="0.3 s of simulated time instead of the whole crossing")
     ap.add_argument("--scheme", default="both", choices=("newmark", "zhai", "both"))
+    ap.add_argument("--no-startup", action="store_true",
+                    help="skip compile_s_cold / compile_s_warm (two fresh `tbcstudy simulate` processes)")
     args = ap.parse_args(argv)
+    if not args.no_startup:
+        for name, value in startup_compile_s().items():
+            print(f"{name}: {value:.2f} s")
 
     from tbcstudy.core.model.scenario import load_scenario
     from tbcstudy.core.simulate import build_system, rail_modes, simulate_core
@@ -76,6 +136,8 @@ def main(argv=None) -> int:
         print(f"wall_time_without_local_track_s: {r0.counters['integration_wall_time_s']:.3f} s")
         print(f"track_part_us_per_step: "
               f"{1e6 * (c['integration_wall_time_s'] - r0.counters['integration_wall_time_s']) / steps:.2f} us")
+        for name, value in cost_split(system, c).items():
+            print(f"{name}: {value:.2f} us")
         t0 = time.perf_counter()
     return 0
 

@@ -79,7 +79,7 @@ __all__ = ["RailModes", "rail_modes", "simply_supported_rail_modes", "CoupledSys
            "intensity_measures", "train_on_bridge_window_s"]
 
 OUTPUT_INTERVAL_S = 5.0e-4       # outputs are stored every max(1, round(this / dt)) steps
-NEWTON_CONFIRM_EVERY = 8           # Newmark: confirm at least every 8th step (integrate.kernels.NewtonControl)
+NEWTON_CONFIRM_EVERY = 32          # Newmark: confirm at least every 32nd step (integrate.kernels.NewtonControl)
 U_MAX_M = 5.0                    # a displacement (or modal coordinate times its largest shape value) beyond
 #                                  this ends the run as "diverged"
 RAIL_TABLE_DX_M = 0.1            # tabulation step of the mode shapes along the rails

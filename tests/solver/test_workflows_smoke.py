@@ -23,9 +23,14 @@ def _run(script, *args, tmp_path):
 
 
 def test_bench_solver_smoke_prints_its_metrics(tmp_path):
-    v = _run("bench_solver.py", "--scheme", "zhai", tmp_path=tmp_path)
-    for key in ("n_dof", "steps", "iterations_per_step", "wall_time_s", "realtime_factor", "peak_memory_MiB"):
+    v = _run("bench_solver.py", "--scheme", "zhai", "--no-startup", tmp_path=tmp_path)
+    for key in ("n_dof", "steps", "iterations_per_step", "wall_time_s", "realtime_factor", "peak_memory_MiB",
+                "cost_structure_us_per_step", "cost_contact_us_per_step", "cost_solve_us_per_step"):
         assert key in v
+    # every part costs something, and the timed parts plus the rest account for the measured total
+    parts = {k: float(x) for k, x in v.items() if k.startswith("cost_") and k != "cost_total_us_per_step"}
+    assert all(x >= 0.0 for x in parts.values()) and parts["cost_contact_us_per_step"] > 0.0
+    assert sum(parts.values()) >= 0.99 * float(v["cost_total_us_per_step"])
     assert v["status"] == "ok"
     assert int(v["n_dof"]) == 152 + int(v["n_modes"])
 

@@ -3,6 +3,7 @@ curved bodies (``tbcstudy.core.contact.normal``'s docstring derives the latter; 
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -17,10 +18,16 @@ def hertz_G(wheel_radius_m, coefficient: float | None = None, exponent: float | 
     """Zhai's simplified Hertz constant ``G = coefficient * R^exponent`` (m/N^(2/3)); the coefficient and exponent
     default to the library profile's (tbcstudy/params/contact.toml, [lma]: the worn LM tread)."""
     if coefficient is None or exponent is None:
-        e = params.get(profile, kind="contact")
-        coefficient = e["hertz_G_coefficient"] if coefficient is None else coefficient
-        exponent = e["hertz_G_exponent"] if exponent is None else exponent
+        lib_coefficient, lib_exponent = _tread_law(profile)
+        coefficient = lib_coefficient if coefficient is None else coefficient
+        exponent = lib_exponent if exponent is None else exponent
     return coefficient * np.asarray(wheel_radius_m, dtype=float) ** exponent
+
+
+@functools.cache
+def _tread_law(profile: str) -> tuple[float, float]:
+    e = params.get(profile, kind="contact")
+    return float(e["hertz_G_coefficient"]), float(e["hertz_G_exponent"])
 
 
 def hertz_constant(curvature_a_per_m: float, curvature_b_per_m: float, E_Pa: float = 2.06e11,

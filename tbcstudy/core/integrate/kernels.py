@@ -227,9 +227,29 @@ def block_lu_factor(A, piv, bs):
 
 @njit(cache=True)
 def block_lu_solve(LU, piv, b, x, bs):
+    """``lu_solve`` of each bs x bs diagonal block (the same operations in the same order, on the block's rows
+    in place of a view per block: the views cost more than the arithmetic at bs = 38)."""
     n = LU.shape[0]
     for b0 in range(0, n, bs):
-        lu_solve(LU[b0:b0 + bs, b0:b0 + bs], piv[b0:b0 + bs], b[b0:b0 + bs], x[b0:b0 + bs])
+        b1 = b0 + bs
+        for i in range(b0, b1):
+            x[i] = b[i]
+        for k in range(b0, b1):
+            p = b0 + piv[k]
+            if p != k:
+                tmp = x[k]
+                x[k] = x[p]
+                x[p] = tmp
+        for i in range(b0, b1):
+            s = x[i]
+            for j in range(b0, i):
+                s -= LU[i, j] * x[j]
+            x[i] = s
+        for i in range(b1 - 1, b0 - 1, -1):
+            s = x[i]
+            for j in range(i + 1, b1):
+                s -= LU[i, j] * x[j]
+            x[i] = s / LU[i, i]
 
 
 @njit(cache=True)

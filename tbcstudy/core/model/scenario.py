@@ -166,7 +166,7 @@ class SolverSpec(_Section):
     dt_s: float = _f(1.0e-4, kind="float", lo=0.0, hi=0.01, lo_open=True)
     duration_s: Any = _f("until_train_leaves_bridge", kind="duration")
     scheme: str = _f("newmark", kind="str", choices=("newmark", "zhai"))
-    tolerance: float = _f(1.0e-6, kind="float", lo=0.0, hi=1.0, lo_open=True)
+    tolerance: float = _f(1.0e-5, kind="float", lo=0.0, hi=1.0, lo_open=True)
     max_iterations: int = _f(20, kind="int", lo=1, hi=1000)
 
 
