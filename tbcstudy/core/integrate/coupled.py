@@ -233,7 +233,7 @@ N_REL = 9
 _REL_COLS = (0, 1, 2, 3, 4, 5, 6, 7, 9)
 LOCAL_STATIC, LOCAL_DYNAMIC = 0, 1
 LOCAL_MAX_ITERATIONS = 30
-LOCAL_TOL_M = 1.0e-11       # 1e-11 m of rail head times the 1.5e9 N/m Hertz stiffness = 0.015 N
+LOCAL_TOL_M = 1.0e-9        # 1e-9 m of rail head: 1.5 N of Hertz force at 1.5e9 N/m, below Newton's ~4 N
 LOCAL_MIN_DET = 0.1         # below this determinant of I + A the Newton step on the rail force is not taken
 
 
@@ -509,15 +509,17 @@ def _rails_under_wheels(t, u, v, fa):
 
 
 @njit(cache=_CACHE)
-def _relative_coordinates(kin, loc_base, loc_lin, rel):
-    """Per wheel, the coordinates its contact forces depend on, with the rail-head motion at zero rail force
-    (the structure's, the local track's free motion and the irregularity) taken off the wheelset's."""
+def _relative_coordinates(kin, loc_base, loc_lin, loc_force, rel):
+    """Per wheel, the coordinates its contact forces depend on at the rail-force iterate ``loc_force``: the
+    wheelset's, less the rail head's motion (the structure's, the local track's free motion and its response
+    to the iterate, and the irregularity). The response term matters across steps: the wheel moves ~7 mm per
+    step through a 0.65 m fastener bay, where the local compliance G changes, and G times a 70 kN load moves."""
     for i in range(rel.shape[0]):
         k = i // 2
-        ey = loc_base[i, 0, 0] + loc_lin[i, 0, 0] + kin.irr[i, 0]
-        ez = loc_base[i, 0, 1] + loc_lin[i, 1, 0] + kin.irr[i, 1]
-        ey_rate = loc_base[i, 1, 0] + loc_lin[i, 0, 1]
-        ez_rate = loc_base[i, 1, 1] + loc_lin[i, 1, 1] + kin.irr_rate[i, 1]
+        ey = loc_base[i, 0, 0] + loc_lin[i, 0, 0] + loc_lin[i, 0, 2] * loc_force[i, 0] + kin.irr[i, 0]
+        ez = loc_base[i, 0, 1] + loc_lin[i, 1, 0] + loc_lin[i, 1, 2] * loc_force[i, 1] + kin.irr[i, 1]
+        ey_rate = loc_base[i, 1, 0] + loc_lin[i, 0, 1] + loc_lin[i, 0, 3] * loc_force[i, 0]
+        ez_rate = loc_base[i, 1, 1] + loc_lin[i, 1, 1] + loc_lin[i, 1, 3] * loc_force[i, 1] + kin.irr_rate[i, 1]
         rel[i, 0] = kin.q[k, 0] - ey
         rel[i, 1] = kin.q[k, 1] - ez
         rel[i, 2] = kin.q[k, 2]
@@ -533,8 +535,8 @@ def _relative_coordinates(kin, loc_base, loc_lin, rel):
 def _predict_rail_force(jac_wheel, rel, rel_prev, loc_force):
     """Move each wheel's rail-force iterate along the last evaluation's condensed Jacobian (``_local_condense``:
     the wheel force with the local track eliminated, so its derivative is that of the converged rail force)
-    by the change of the relative coordinates since then: the inner iteration then starts within second-order
-    terms of its solution and usually needs one contact evaluation instead of two or three."""
+    by the change of the relative coordinates at the unchanged iterate since then: the inner iteration then
+    starts within second-order terms of its solution and usually needs one contact evaluation."""
     for i in range(rel.shape[0]):
         d0 = 0.0
         d1 = 0.0
@@ -561,8 +563,8 @@ def _contact_with_local_track(fa):
             loc_base[i, 0, c] = kin.rail_disp[i, c]
             loc_base[i, 1, c] = kin.rail_vel[i, c]
     rel = fa.work.rel
-    _relative_coordinates(kin, loc_base, loc_lin, rel)
     if loc_ctl[LC_PREDICT] != 0:
+        _relative_coordinates(kin, loc_base, loc_lin, loc_force, rel)
         _predict_rail_force(jac_wheel, rel, lw.rel_prev, loc_force)
     it = 0
     while True:
@@ -588,7 +590,7 @@ def _contact_with_local_track(fa):
         for i in range(n_w):
             _local_update(jac_wheel, wheel_gen, loc_lin, loc_force, i)
     loc_ctl[LC_ITER] += it
-    lw.rel_prev[:] = rel
+    _relative_coordinates(kin, loc_base, loc_lin, loc_force, lw.rel_prev)     # at the iterate reached
     loc_ctl[LC_PREDICT] = 1
     for i in range(n_w):
         _local_trial(lw.phi, lt.direction, lt.coef, lw.state, lw.trial, i, static, -wheel_gen[i, 1],
