@@ -58,6 +58,7 @@ def run(smoke: bool, out: Path) -> dict[str, float]:
     res = _static_share()
     if smoke:
         return res
+    from tbcstudy.core.model.build import read_car
     from tbcstudy.core.vehicle import static_wheel_load_N
 
     s = load_scenario(HERE / "configs" / "sec43.toml")
@@ -70,7 +71,7 @@ def run(smoke: bool, out: Path) -> dict[str, float]:
         res[f"dt_halving_{sc}_carbody_acc_rel_change_max"] = float(np.max(np.abs(aa - ab) / ab))
         # relative to the static wheel load: with detachment both minima are 0
         res[f"dt_halving_{sc}_min_normal_force_rel_change"] = float(abs(na - nb) / static_wheel_load_N(
-            s.train.vehicles[0]))
+            read_car(s.train.vehicles[0])))
     (ln, an, _), (lz, az, _) = _peaks(runs[("newmark", 1e-4)]), _peaks(runs[("zhai", 1e-4)])
     res["newmark_vs_zhai_lwrrd_rel_diff"] = float(abs(ln - lz) / ln)
     res["newmark_vs_zhai_carbody_acc_rel_diff_max"] = float(np.max(np.abs(an - az) / an))

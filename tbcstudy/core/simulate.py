@@ -602,29 +602,10 @@ def _pad_after_derailment(variables: dict, t_all: np.ndarray, derailment: dict, 
     return out
 
 
-def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, raise_on_failure: bool = False,
-                  system: CoupledSystem | None = None, modes: RailModes | None = None,
-                  output_interval_s: float = OUTPUT_INTERVAL_S, jac_mode: int = 1,
-                  confirm_every: int = NEWTON_CONFIRM_EVERY) -> Response:
-    """Run one scenario through the coupled solver and compute the derailment indices.
-
-    system / modes : prebuilt parts (tests, studies that reuse the structure); progress : called with the
-    fraction done; raise_on_failure : raise ``FloatingPointError`` instead of returning a failed status;
-    output_interval_s : output sampling (stored every max(1, round(interval / dt)) steps);
-    jac_mode : Newmark only, 0 full Newton every iteration, 1 modified Newton (default, same tolerance).
-    """
-    wall0 = time.perf_counter()
-    s = build_model(scenario)
-    if system is None:
-        system = build_system(s, modes=modes)
-    dt = s.solver.dt_s
-    n_steps = s.n_steps()
-    stride = max(1, round(output_interval_s / dt))
-    n_rec = n_steps // stride + 1
-    nw = 2 * system.n_ws
-    n_car = len(system.train.vehicles)
-    n_span = system.modes.mid_rows.shape[0]
-    n_stops = system.fargs.stops.dofs.shape[0]
+def _record_arrays(system: CoupledSystem, n_rec: int, stride: int) -> RecordArgs:
+    """The record function's output arrays, one row per stored step."""
+    nw, n_car = 2 * system.n_ws, len(system.train.vehicles)
+    n_span, n_stops = system.modes.mid_rows.shape[0], system.fargs.stops.dofs.shape[0]
     rec = Recorded(
         t=np.zeros(n_rec), N=np.zeros((n_rec, nw)), Q=np.zeros((n_rec, nw)), P=np.zeros((n_rec, nw)),
         lwrrd=np.zeros((n_rec, nw)), d_rw=np.zeros((n_rec, nw)), state=np.zeros((n_rec, nw), dtype=np.int8),
@@ -632,55 +613,42 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
         carbody_disp=np.zeros((n_rec, n_car, 2)), bridge_disp=np.zeros((n_rec, n_span, 2)),
         bridge_acc=np.zeros((n_rec, n_span, 2)), ground_acc=np.zeros((n_rec, 3)),
         stop_disp=np.zeros((n_rec, n_stops)))
-    rargs = RecordArgs(int(stride), np.ascontiguousarray(system.train.car_offsets, dtype=np.int64),
-                       np.ascontiguousarray(system.modes.mid_rows, dtype=float), rec)
+    return RecordArgs(int(stride), np.ascontiguousarray(system.train.car_offsets, dtype=np.int64),
+                      np.ascontiguousarray(system.modes.mid_rows, dtype=float), rec)
+
+
+def _reset_for_run(system: CoupledSystem) -> None:
+    """A system may be reused: the local track quasi-static until the first step, no rail-force iterate or
+    predictor, and the derailment latch of an earlier run cleared (coupled.EVENT)."""
     lw = system.fargs.local_work
-    loc_ctl = lw.ctl
-    loc_ctl[LC_MODE] = LOCAL_STATIC            # the local track modes are quasi-static until the first step
-    loc_ctl[LC_ITER] = 0
-    loc_ctl[LC_NOCONV] = 0
-    loc_ctl[LC_PREDICT] = 0                    # no previous evaluation to predict the rail force from
-    lw.force[:] = 0.0                          # the rail-force iterate
-    # a system may be reused: clear the derailment latch of an earlier run (coupled.EVENT)
+    lw.ctl[LC_MODE] = LOCAL_STATIC
+    lw.ctl[LC_ITER] = 0
+    lw.ctl[LC_NOCONV] = 0
+    lw.ctl[LC_PREDICT] = 0
+    lw.force[:] = 0.0
     system.fargs.derailment.event[:] = 0.0
     system.fargs.derailment.in_contact[:] = 0.0
-    try:
-        u0, sinfo = static_state(system)
-    except np.linalg.LinAlgError as exc:
-        if raise_on_failure:
-            raise
-        u0, sinfo = np.zeros(system.n_dof), {"static_error": str(exc)}
-    if not np.isfinite(sinfo.get("static_residual", np.nan)) or sinfo.get("static_residual", 1.0) > 1e-6:
-        if raise_on_failure:
-            raise FloatingPointError(f"no static equilibrium at t = 0: {sinfo}")
-        return _failed(s, system, RunStatus.STATIC_EQUILIBRIUM_FAILED, sinfo, time.perf_counter() - wall0)
-    v0 = initial_velocity(system, u0)
-    scheme = scheme_from_name(s.solver.scheme)
-    # the initial record: the force function evaluated at the initial state
-    n = system.n_dof
-    f0 = np.zeros(n)
+
+
+def _start_dynamic(system: CoupledSystem, u0: np.ndarray, v0: np.ndarray, rargs: RecordArgs) -> np.ndarray:
+    """The initial record (the force function at the initial state, which also commits the static local track
+    state) and the switch to the dynamic local track; returns a0."""
+    f0 = np.zeros(system.n_dof)
     dummy = np.zeros((1, 1))
     coupled_force(0.0, u0, v0, f0, dummy, dummy, False, system.fargs)
     a0 = (f0 - system.linear.C @ v0 - system.linear.K @ u0) / system.linear.m
-    coupled_record(0, 0.0, u0, v0, a0, system.fargs, rargs)      # also commits the static local track state
-    loc_ctl[LC_MODE] = LOCAL_DYNAMIC
-    loc_ctl[LC_PREDICT] = 0                    # the static solve's condensed Jacobian held the lateral track
-    system.fargs.work.row_t[0] = np.nan                               # predictors from the committed state
-    res = integrate(scheme, system.linear, coupled_force, system.fargs, u0, v0, dt=dt, n_steps=n_steps,
-                    record=coupled_record, rargs=rargs, tol=s.solver.tolerance, max_iter=s.solver.max_iterations,
-                    force_scale=float(np.max(system.static_wheel_load_N)), jac_mode=jac_mode, a0=a0,
-                    confirm_every=confirm_every,
-                    n_dense=system.n_v, progress=progress, u_max=U_MAX_M, u_weight=_u_weight(system),
-                    block_size=veh.DOF_PER_CAR, chunk_fn=coupled_chunk)
-    # steps that reached max_iterations without the tolerance are counted ("not_converged_steps",
-    # "max_residual"), not failed: the run goes on and the counters say how good it was
-    status = res.status
-    if status not in ("ok", "derailed") and raise_on_failure:
-        raise FloatingPointError(f"simulation failed: {status} at step {res.counters['failed_step']:.0f}")
-    n_done = int(res.counters["steps"]) // stride + 1
-    t = rec.t[:n_done]
+    coupled_record(0, 0.0, u0, v0, a0, system.fargs, rargs)
+    ctl = system.fargs.local_work.ctl
+    ctl[LC_MODE] = LOCAL_DYNAMIC
+    ctl[LC_PREDICT] = 0                        # the static solve's condensed Jacobian held the lateral track
+    system.fargs.work.row_t[0] = np.nan        # predictors from the committed state
+    return a0
+
+
+def _variables(rec: Recorded, n_done: int, n_car: int) -> dict:
+    """The computed rows of the record as the Response's variables (indices.py for Q/P and the offload)."""
     N, Q, P = rec.N[:n_done], rec.Q[:n_done], rec.P[:n_done]
-    variables = {
+    return {
         "lwrrd": rec.lwrrd[:n_done],
         "derailment_factor": idx.derailment_factor(Q, P, N),
         "offload_factor": idx.offload_factor(P),
@@ -698,34 +666,27 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
         "secondary_lateral_displacement": rec.stop_disp[:n_done].reshape(n_done, n_car, 2),
         "derailed": np.zeros(n_done),
     }
-    thr = s.outputs.lwrrd_threshold_m
-    derailment = _derailment_event(system) if status == "derailed" else None
-    computed_t, computed = t, variables
-    if derailment is not None:
-        # the run ended at the event: the output keeps the planned time axis, with the derailed wheel's LWRRD
-        # censored at the threshold from the event on and every value that was not computed NaN (-1 for the
-        # contact state); "derailed" is 1 from the event on
-        t_all = np.arange(n_rec) * (stride * dt)
-        t_all[:n_done] = t
-        variables = _pad_after_derailment(variables, t_all, derailment, thr)
-        computed = {k: a[:n_done] for k, a in variables.items()}
-        t = t_all
-    ws_vehicle = system.train.wheelset_vehicle
+
+
+def _run_counters(system: CoupledSystem, res, sinfo: dict, dt: float) -> dict:
     counters = dict(res.counters)
     counters.update(sinfo)
-    counters["n_dof"] = system.n_dof
-    counters["n_vehicle_dof"] = system.n_v
-    counters["n_modes"] = system.n_m
-    counters["n_local_track_modes_per_wheel"] = system.modes.n_local
-    counters["local_track_contact_evaluations"] = float(loc_ctl[LC_ITER])
-    counters["local_track_not_converged"] = float(loc_ctl[LC_NOCONV])
-    counters["integration_wall_time_s"] = res.wall_time_s
-    wall = time.perf_counter() - wall0
+    ctl = system.fargs.local_work.ctl
+    counters.update({"n_dof": system.n_dof, "n_vehicle_dof": system.n_v, "n_modes": system.n_m,
+                     "n_local_track_modes_per_wheel": system.modes.n_local,
+                     "local_track_contact_evaluations": float(ctl[LC_ITER]),
+                     "local_track_not_converged": float(ctl[LC_NOCONV]),
+                     "integration_wall_time_s": res.wall_time_s})
     counters["realtime_factor"] = (counters["steps"] * dt) / max(res.wall_time_s, 1e-12)
-    reduced = s.outputs.lwrrd_reduced_threshold_m
+    return counters
+
+
+def _run_summary(s: Model, system: CoupledSystem, res, computed_t, computed, variables, t, derailment) -> dict:
+    """Per-wheel indices, intensity measures and the derailment event of a finished run."""
+    thr = s.outputs.lwrrd_threshold_m
     if computed_t.size > 1:
         summary = _summary(computed_t, computed, outputs=s.outputs, lwrrd_threshold_m=thr,
-                           reduced_threshold_m=reduced,
+                           reduced_threshold_m=s.outputs.lwrrd_reduced_threshold_m,
                            lwrrd_censored=None if derailment is None else variables["lwrrd"],
                            t_censored=None if derailment is None else t)
     else:
@@ -742,7 +703,71 @@ def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, 
                                       system.record_pga_m_per_s2))
     summary["secondary_lateral_peak_m"] = float(np.max(np.abs(variables["secondary_lateral_displacement"])))
     summary.update(_derailment_summary(derailment))
-    return Response(time=t, variables=variables, wheel_vehicle=np.repeat(ws_vehicle, 2),
-                    wheel_wheelset=np.tile(np.repeat(np.arange(1, 5), 2), len(system.train.vehicles)),
+    return summary
+
+
+def simulate_core(scenario, *, progress: Callable[[float], None] | None = None, raise_on_failure: bool = False,
+                  system: CoupledSystem | None = None, modes: RailModes | None = None,
+                  output_interval_s: float = OUTPUT_INTERVAL_S, jac_mode: int = 1,
+                  confirm_every: int = NEWTON_CONFIRM_EVERY) -> Response:
+    """Run one scenario through the coupled solver and compute the derailment indices.
+
+    system / modes : prebuilt parts (tests, studies that reuse the structure); progress : called with the
+    fraction done; raise_on_failure : raise ``FloatingPointError`` instead of returning a failed status;
+    output_interval_s : output sampling (stored every max(1, round(interval / dt)) steps);
+    jac_mode : Newmark only, 0 full Newton every iteration, 1 modified Newton (default, same tolerance);
+    confirm_every : Newmark only, see ``integrate`` (1 confirms every step by a force evaluation).
+    """
+    wall0 = time.perf_counter()
+    s = build_model(scenario)
+    if system is None:
+        system = build_system(s, modes=modes)
+    dt = s.solver.dt_s
+    n_steps = s.n_steps()
+    stride = max(1, round(output_interval_s / dt))
+    n_rec = n_steps // stride + 1
+    rargs = _record_arrays(system, n_rec, stride)
+    _reset_for_run(system)
+    try:
+        u0, sinfo = static_state(system)
+    except np.linalg.LinAlgError as exc:
+        if raise_on_failure:
+            raise
+        u0, sinfo = np.zeros(system.n_dof), {"static_error": str(exc)}
+    if not np.isfinite(sinfo.get("static_residual", np.nan)) or sinfo.get("static_residual", 1.0) > 1e-6:
+        if raise_on_failure:
+            raise FloatingPointError(f"no static equilibrium at t = 0: {sinfo}")
+        return _failed(s, system, RunStatus.STATIC_EQUILIBRIUM_FAILED, sinfo, time.perf_counter() - wall0)
+    v0 = initial_velocity(system, u0)
+    a0 = _start_dynamic(system, u0, v0, rargs)
+    res = integrate(scheme_from_name(s.solver.scheme), system.linear, coupled_force, system.fargs, u0, v0, dt=dt,
+                    n_steps=n_steps, record=coupled_record, rargs=rargs, tol=s.solver.tolerance,
+                    max_iter=s.solver.max_iterations, force_scale=float(np.max(system.static_wheel_load_N)),
+                    jac_mode=jac_mode, a0=a0, confirm_every=confirm_every, n_dense=system.n_v, progress=progress,
+                    u_max=U_MAX_M, u_weight=_u_weight(system), block_size=veh.DOF_PER_CAR, chunk_fn=coupled_chunk)
+    # steps that reached max_iterations without the tolerance are counted ("not_converged_steps",
+    # "max_residual"), not failed: the run goes on and the counters say how good it was
+    status = res.status
+    if status not in ("ok", "derailed") and raise_on_failure:
+        raise FloatingPointError(f"simulation failed: {status} at step {res.counters['failed_step']:.0f}")
+    n_done = int(res.counters["steps"]) // stride + 1
+    n_car = len(system.train.vehicles)
+    t = rargs.out.t[:n_done]
+    variables = _variables(rargs.out, n_done, n_car)
+    derailment = _derailment_event(system) if status == "derailed" else None
+    computed_t, computed = t, variables
+    if derailment is not None:
+        # the run ended at the event: the output keeps the planned time axis, with the derailed wheel's LWRRD
+        # censored at the threshold from the event on and every value that was not computed NaN (-1 for the
+        # contact state); "derailed" is 1 from the event on
+        t_all = np.arange(n_rec) * (stride * dt)
+        t_all[:n_done] = t
+        variables = _pad_after_derailment(variables, t_all, derailment, s.outputs.lwrrd_threshold_m)
+        computed = {k: a[:n_done] for k, a in variables.items()}
+        t = t_all
+    counters = _run_counters(system, res, sinfo, dt)
+    summary = _run_summary(s, system, res, computed_t, computed, variables, t, derailment)
+    return Response(time=t, variables=variables, wheel_vehicle=np.repeat(system.train.wheelset_vehicle, 2),
+                    wheel_wheelset=np.tile(np.repeat(np.arange(1, 5), 2), n_car),
                     wheel_side=np.tile(np.array(["left", "right"]), system.n_ws), vehicles=system.train.vehicles,
-                    status=status, counters=counters, wall_time_s=wall, summary=summary)
+                    status=status, counters=counters, wall_time_s=time.perf_counter() - wall0, summary=summary)
