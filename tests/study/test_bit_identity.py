@@ -40,10 +40,14 @@ def test_simulate_and_a_one_run_study_give_the_same_bytes(tmp_path, client, memo
     env = dict(os.environ, TBCSTUDY_DISK_MEMO=memo)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH", "")) if p)
     out = tmp_path / "cli.nc"
-    cli = subprocess.run([sys.executable, "-m", "tbcstudy", "simulate", str(CONFIG), "--set",
-                          f"solver.duration_s={DURATION_S}", "--out", str(out)], env=env, capture_output=True,
-                         text=True, timeout=1800)
-    assert cli.returncode == 0, cli.stderr[-3000:]
+    # a first, short run fills numba's disk cache: code compiled in the process that runs it and the same code
+    # loaded from the cache differ in the last bits (1e-12 relative, measured), so both sides must run cached
+    # code -- as every run after a machine's first does
+    for duration, target in ((0.001, tmp_path / "warm.nc"), (DURATION_S, out)):
+        cli = subprocess.run([sys.executable, "-m", "tbcstudy", "simulate", str(CONFIG), "--set",
+                              f"solver.duration_s={duration}", "--out", str(target)], env=env, capture_output=True,
+                             text=True, timeout=1800)
+        assert cli.returncode == 0, cli.stderr[-3000:]
 
     scenario = tomllib.loads(CONFIG.read_text(encoding="utf-8"))
     scenario["solver"]["duration_s"] = DURATION_S
