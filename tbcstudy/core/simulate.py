@@ -287,6 +287,13 @@ def intensity_measures(scenario, t_s: np.ndarray, ground_acceleration: np.ndarra
     return {"pga_in_window_g": window / G_M_PER_S2, "pga_record_g": record / G_M_PER_S2}
 
 
+def _writeable(a, dtype) -> np.ndarray:
+    """``a`` as a C-contiguous writeable array (a copy only if needed). The disk memo hands out read-only arrays
+    (tbcstudy.core.jit.disk_memo), and numba types a read-only array apart from a writeable one: without this
+    a system built from memoised modes and one built from fresh modes would each compile the whole loop."""
+    return np.require(a, dtype=dtype, requirements=["C", "W"])
+
+
 def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple[LocalTrackArrays, LocalTrackWork]:
     """The force function's local-track groups (``tbcstudy.core.integrate.coupled``, "Local track"): shapes,
     directions, bay, extent and Newmark coefficients at dt; the per-wheel states and work arrays."""
@@ -296,8 +303,8 @@ def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple[LocalTrac
                                   np.zeros((11, 0)))
     else:
         coef = np.ascontiguousarray(np.vstack([newmark_coefficients(lt.omega, lt.zeta, dt), lt.omega ** 2]))
-        arrays = LocalTrackArrays(np.ascontiguousarray(lt.shape, dtype=float),
-                                  np.ascontiguousarray(lt.direction, dtype=np.int64), float(lt.x0_m),
+        arrays = LocalTrackArrays(_writeable(lt.shape, float),
+                                  _writeable(lt.direction, np.int64), float(lt.x0_m),
                                   float(lt.bay_m), float(modes.track_x_m[0]), float(modes.track_x_m[1]), coef)
     n_l = arrays.direction.size
     ctl = np.zeros(5, dtype=np.int64)
@@ -366,7 +373,7 @@ def build_system(scenario, *, modes: RailModes | None = None, irregularity=None,
         train=TrainArrays(int(n_v), np.ascontiguousarray(train.wheelset_dofs, dtype=np.int64),
                           np.ascontiguousarray(train.wheelset_offset_x, dtype=float), f_const,
                           np.ascontiguousarray(infl), float(tr.speed_m_per_s)),
-        rails=RailTable(int(n_m), np.ascontiguousarray(modes.table, dtype=float), float(modes.x0_m),
+        rails=RailTable(int(n_m), _writeable(modes.table, float), float(modes.x0_m),
                         float(modes.dx_m)),
         irregularity=IrregularityTable(np.ascontiguousarray(itab, dtype=float), float(ix0), float(idx_)),
         ground=GroundMotion(ag, 0.0, float(dt)),
@@ -614,7 +621,7 @@ def _record_arrays(system: CoupledSystem, n_rec: int, stride: int) -> RecordArgs
         bridge_acc=np.zeros((n_rec, n_span, 2)), ground_acc=np.zeros((n_rec, 3)),
         stop_disp=np.zeros((n_rec, n_stops)))
     return RecordArgs(int(stride), np.ascontiguousarray(system.train.car_offsets, dtype=np.int64),
-                      np.ascontiguousarray(system.modes.mid_rows, dtype=float), rec)
+                      _writeable(system.modes.mid_rows, float), rec)
 
 
 def _reset_for_run(system: CoupledSystem) -> None:
