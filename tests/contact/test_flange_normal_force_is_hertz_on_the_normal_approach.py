@@ -137,7 +137,7 @@ def test_the_old_vertical_overlap_law_was_cos_minus_five_halves_too_stiff():
 
 
 def test_hertz_constant_matches_the_sphere_and_the_independent_quadrature():
-    from tbcstudy.core.contact.normal import hertz_constant
+    from reference_normal import hertz_constant
 
     # equal curvatures: the sphere, approach = (9 P^2 / (16 E*^2 R))^(1/3)
     e_pa, nu, r = 2.06e11, 0.3, 0.46

@@ -6,8 +6,7 @@ asks 1e-9 for the stiffness, 1e-12 for the round trip); the V4 table is printed 
 
 import numpy as np
 import pytest
-
-from tbcstudy.core.contact.normal import hertz_compression, hertz_force, hertz_G, hertz_potential, hertz_stiffness
+from reference_normal import hertz_compression, hertz_force, hertz_G, hertz_potential, hertz_stiffness
 
 CONICAL = (4.57e-8, -0.149)
 

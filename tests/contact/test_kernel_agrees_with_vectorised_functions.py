@@ -2,6 +2,7 @@
 compute the same numbers for random states over all wheels (round-off tolerance 1e-9 relative)."""
 
 import numpy as np
+from reference_normal import normal_force
 
 from tbcstudy.core.contact.creep import (
     contact_ellipse,
@@ -13,7 +14,6 @@ from tbcstudy.core.contact.creep import (
 )
 from tbcstudy.core.contact.geometry import profile_height, wheel_rail_geometry, zone_blend
 from tbcstudy.core.contact.kernel import W_ANGLE, W_DN, W_DRW, W_DZ, W_FX, W_FY, W_LWRRD, W_MZ, W_N, W_PV
-from tbcstudy.core.contact.normal import normal_force
 from tbcstudy.core.contact.states import classify
 
 

@@ -9,10 +9,10 @@ conservative; tolerance: the energy error at dt must fall by >= 3x when dt halve
 import dataclasses
 
 import numpy as np
+from reference_normal import hertz_potential
 
 from tbcstudy.core.contact.interface import WheelKinematics
 from tbcstudy.core.contact.kernel import allocate_outputs, evaluate_contact, pack_parameters
-from tbcstudy.core.contact.normal import hertz_potential
 
 
 def drop(profile, dt, t_end=0.03, mass=1800.0, height=2e-4):

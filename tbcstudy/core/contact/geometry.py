@@ -21,7 +21,7 @@ is the seed's eq. 13, dZ = h(D) - z + z_rail - s b0 phi, with zones by D_rw as i
 D_rw = s (y - y_rail + r0 phi) - C_wr: eq. 45-46 evaluated at the contact point, which a roll phi moves by r0 phi
 relative to the wheelset centre (the cos(phi) cos(psi) factors of eq. 45-46 are the exact projection above).
 The LWRRD is thus the geometric position of the rail on the profile. dZ is the overlap along the wheel-vertical
-axis; Hertz acts on the normal approach dn = dZ cos(delta) (normal.py).
+axis; Hertz acts on the normal approach dn = dZ cos(delta) (tests/contact/reference_normal.py).
 
 Profile h(u) (C1: height and contact angle continuous everywhere; curvature jumps between zones)::
 
@@ -37,7 +37,7 @@ contact angle alpha follows sin(alpha) = sin(alpha_start) + kappa (u - u_start) 
 c'' = -kappa^2 / cos^3(alpha). The contact angle delta = atan(h'(u)) >= 0 on both wheels; the contact normal on
 the wheel points up and towards the track centre.
 
-Hertz zones (tread, root arc, flank, tip arc) have their own Hertz constant and contact ellipse (normal.py,
+Hertz zones (tread, root arc, flank, tip arc) have their own Hertz constant and contact ellipse (hertz.py,
 :meth:`ContactProfile.zone_hertz_constants`); within +- ``hertz_blend_half_width_m`` of a zone boundary the
 neighbours' values are blended linearly in u (:func:`zone_blend`), so the force stays continuous where the
 curvature jumps.

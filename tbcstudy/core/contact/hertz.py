@@ -1,5 +1,6 @@
 """Hertz constants, defined once: Zhai's simplified constant of the worn tread and the exact constant of two
-curved bodies (``tbcstudy.core.contact.normal``'s docstring derives the latter; Johnson 1985, Sec. 4.2)."""
+curved bodies (Johnson 1985, Sec. 4.2, eq. 3.46-3.48; the derivation is in the docstring of the test reference
+tests/contact/reference_normal.py)."""
 
 from __future__ import annotations
 

@@ -58,9 +58,9 @@ pitch angle, where the rolling wheel's material moves vertically at -V times tha
 rail top along the path (V dr/dx plus the structure's material velocity and V times its slope) for the rail's
 vertical velocity stands in for that shift, so a wheel that follows a vertical profile does not slide on it.
 
-Normal force (normal.py for the law and its derivation). With the vertical overlap dZ(q), the rail's offset
-u(q) on the profile, c(u) = cos(delta(u)) and the zone-blended Hertz factor k(u) = G(u)^(-3/2), the normal force
-N = k (dZ c)^(3/2) acts along the profile normal; since c grad(dZ) is the unit normal in the wheel's cross-section
+Normal force (tests/contact/reference_normal.py for the law and its derivation). With the vertical overlap
+dZ(q), the rail's offset u(q) on the profile, c(u) = cos(delta(u)) and the zone-blended Hertz factor
+k(u) = G(u)^(-3/2), the normal force N = k (dZ c)^(3/2) acts along the profile normal; since c grad(dZ) is the unit normal in the wheel's cross-section
 (grad over the rail point: (-s tan(delta), 1) cos(delta)), its generalised force is -N c grad(dZ). This is the
 gradient of the elastic energy V = (2/5) k dn^(5/2) of the exact normal distance dn (whose gradient is the unit
 normal) with dn approximated by dZ cos(delta) (relative error (dn / R) tan^2(delta) on an arc of radius R, exact
@@ -332,7 +332,7 @@ def evaluate_contact(kin, speed, prm, out):
             uq = g[_GUQ]
             dzq = g[_GZQ]
 
-            # Hertz on the normal approach (normal.py) and the normal generalised force -grad V (module docstring)
+            # Hertz on the normal approach and the normal generalised force -grad V (module docstring)
             zl, zr, tb, dtb = _blend(d_rw, l1, lf, wbl)
             if zone != _TOP and dn > 0.0:
                 kh, khp = _zone_value(prm, Z_K, zl, zr, tb, dtb)

@@ -1,4 +1,5 @@
-"""Hertz normal contact with detachment (seed eq. 12; Zhai's simplified constant, verification V4), acting on
+"""Test reference (pure vectorised functions; the solver's compiled law is in ``tbcstudy.core.contact.kernel``):
+Hertz normal contact with detachment (seed eq. 12; Zhai's simplified constant, verification V4), acting on
 the normal approach, with the Hertz constant of the contact's own curvatures where the profile says so.
 
 The law. A wheel whose profile point above the knife-edge rail overlaps it by ``dZ`` along the wheel-vertical
