@@ -60,7 +60,8 @@ vertical velocity stands in for that shift, so a wheel that follows a vertical p
 
 Normal force (tests/contact/reference_normal.py for the law and its derivation). With the vertical overlap
 dZ(q), the rail's offset u(q) on the profile, c(u) = cos(delta(u)) and the zone-blended Hertz factor
-k(u) = G(u)^(-3/2), the normal force N = k (dZ c)^(3/2) acts along the profile normal; since c grad(dZ) is the unit normal in the wheel's cross-section
+k(u) = G(u)^(-3/2), the normal force N = k (dZ c)^(3/2) acts along the profile normal; since c grad(dZ) is the
+unit normal in the wheel's cross-section
 (grad over the rail point: (-s tan(delta), 1) cos(delta)), its generalised force is -N c grad(dZ). This is the
 gradient of the elastic energy V = (2/5) k dn^(5/2) of the exact normal distance dn (whose gradient is the unit
 normal) with dn approximated by dZ cos(delta) (relative error (dn / R) tan^2(delta) on an arc of radius R, exact
