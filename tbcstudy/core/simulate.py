@@ -311,7 +311,7 @@ def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple[LocalTrac
     ctl[LC_MAXIT] = LOCAL_MAX_ITERATIONS
     work = LocalTrackWork(np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 2, n_l)),
                           np.zeros((n_wheels, 2, 4)), np.zeros((n_wheels, 2)), np.zeros((n_wheels, 2, 2)), ctl,
-                          np.zeros((n_wheels, N_REL)))
+                          np.zeros((n_wheels, N_REL)), np.zeros((n_wheels, 2)), np.zeros(n_wheels))
     return arrays, work
 
 

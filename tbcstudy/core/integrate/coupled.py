@@ -134,6 +134,8 @@ class LocalTrackWork(NamedTuple):
     base: np.ndarray
     ctl: np.ndarray
     rel_prev: np.ndarray
+    force_prev: np.ndarray      # (n_w, 2) the last iterate that reduced the wheel's mismatch
+    mis_prev: np.ndarray        # (n_w,) that mismatch (m)
 
 
 class StopArrays(NamedTuple):
@@ -588,6 +590,18 @@ def _contact_with_local_track(fa):
             loc_ctl[LC_NOCONV] += 1
             break
         for i in range(n_w):
+            r_i = max(abs(loc_force[i, 0] + wheel_gen[i, 1]) * loc_lin[i, 0, 2],
+                      abs(loc_force[i, 1] + wheel_gen[i, 2]) * loc_lin[i, 1, 2])
+            if it > 1 and r_i > lw.mis_prev[i]:
+                # the last step made this wheel's mismatch worse (a creep force that saturates within the step,
+                # at low speed where creep damping is huge against the light rail): back off halfway to the
+                # last iterate that reduced it, so the iteration cannot cycle
+                for c in range(2):
+                    loc_force[i, c] = 0.5 * (loc_force[i, c] + lw.force_prev[i, c])
+                continue
+            lw.mis_prev[i] = r_i
+            lw.force_prev[i, 0] = loc_force[i, 0]
+            lw.force_prev[i, 1] = loc_force[i, 1]
             _local_update(jac_wheel, wheel_gen, loc_lin, loc_force, i)
     loc_ctl[LC_ITER] += it
     _relative_coordinates(kin, loc_base, loc_lin, loc_force, lw.rel_prev)     # at the iterate reached
