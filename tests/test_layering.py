@@ -184,35 +184,21 @@ def _circles() -> list[set[str]]:
 
 def _strongly_connected(graph: dict[str, set[str]]) -> list[set[str]]:
     """The import circles of a graph (module -> modules it imports): its strongly connected components of more
-    than one module (Tarjan)."""
-    index, low, stack, on, out = {}, {}, [], set(), []
-    sys.setrecursionlimit(10_000)
+    than one module (scipy's csgraph)."""
+    import numpy as np
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
 
-    def visit(v):
-        index[v] = low[v] = len(index)
-        stack.append(v)
-        on.add(v)
-        for w in sorted(graph[v]):
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = set()
-            while True:
-                w = stack.pop()
-                on.discard(w)
-                comp.add(w)
-                if w == v:
-                    break
-            if len(comp) > 1:
-                out.append(comp)
-
-    for v in sorted(graph):
-        if v not in index:
-            visit(v)
-    return out
+    names = sorted(graph)
+    pos = {n: i for i, n in enumerate(names)}
+    edges = [(pos[a], pos[b]) for a in names for b in graph[a]]
+    rows, cols = (list(x) for x in zip(*edges, strict=True)) if edges else ([], [])
+    adjacency = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(names), len(names)))
+    _, labels = connected_components(adjacency, directed=True, connection="strong")
+    groups: dict[int, set[str]] = {}
+    for name, label in zip(names, labels, strict=True):
+        groups.setdefault(int(label), set()).add(name)
+    return [g for g in groups.values() if len(g) > 1]
 
 
 def test_no_import_circle_between_tbcstudy_modules_counting_imports_inside_functions():

@@ -44,7 +44,8 @@ from importlib import metadata
 from pathlib import Path
 
 __all__ = ["CACHE", "CACHE_DIR", "CACHE_KEY", "KEEP", "PRUNE_AFTER_S", "source_key", "cache_base", "static",
-           "disk_memo", "library_key", "pin_blas_threads", "BLAS_THREAD_ENV"]
+           "disk_memo", "library_key", "pin_blas_threads", "BLAS_THREAD_ENV",
+           "tolerate_unloadable_cache_index"]
 
 KEEP = 4                      # keyed directories always kept (the current one and the most recently used)
 PRUNE_AFTER_S = 3 * 86400.0   # others go when unused for three days
@@ -316,6 +317,35 @@ def disk_memo(name: str, key):
         return memoised
 
     return wrap
+
+
+# ----------------------------------------------------------------------------------- foreign cache entries
+_INDEX_PATCHED = False
+
+
+def tolerate_unloadable_cache_index() -> None:
+    """Let numba treat a cache index it cannot unpickle as empty (recompile and overwrite it) instead of failing.
+
+    A contact model registered at run time from a module other processes cannot import (a script, a test:
+    ``tbcstudy.core.contact.registry``) types the coupled functions with its parameter class, and numba's cache
+    index then names that class: every other process's load of the index raised ModuleNotFoundError. Called by
+    the plug-in interface when it is imported, before any compiled function runs (numba is loaded by then, so
+    ``pin_blas_threads`` keeps working before it)."""
+    global _INDEX_PATCHED
+    if _INDEX_PATCHED:
+        return
+    from numba.core import caching
+
+    original = caching.IndexDataCacheFile._load_index
+
+    def _load_index(self):
+        try:
+            return original(self)
+        except (ImportError, AttributeError, pickle.UnpicklingError, EOFError):
+            return {}
+
+    caching.IndexDataCacheFile._load_index = _load_index
+    _INDEX_PATCHED = True
 
 
 # ------------------------------------------------------------------------------------------------ threads

@@ -22,6 +22,11 @@ from typing import NamedTuple
 import numpy as np
 from numba.extending import overload
 
+from tbcstudy.core.jit import tolerate_unloadable_cache_index
+
+# a model registered from a module other processes cannot import must not break their cache (jit.py)
+tolerate_unloadable_cache_index()
+
 __all__ = ["WheelKinematics", "ContactOutputs", "ModelContext", "allocate_kinematics", "allocate_outputs",
            "contact_forces", "implements", "N_WHEEL_COLS", "N_JAC_COLS"]
 
