@@ -8,6 +8,7 @@ import logging
 import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 from studyhelpers import make_study, write_toml
@@ -128,6 +129,10 @@ def test_eta_after_a_resume_comes_from_the_stored_runs_before_any_new_run_ends(t
         run_study(study, url, client=client, progress=stop_after_two)
     except Stop:
         pass
+    # the runs the stopped driver had already handed out would go on and write their regions while the count is
+    # read here; restarting the workers ends them, so the count read and the one the resumed driver starts from
+    # are the same (a killed run left its region unwritten: it is missing, not lost)
+    client.restart()
     table = st_.read_run_table(str(url), "pem")
     ok = table["status"] == st_.STATUS_OK
     events = []
@@ -160,7 +165,6 @@ def test_workers_started_in_another_directory_find_a_relative_store(tmp_path, mo
     """An external scheduler with two `dask worker` processes started in / : the relative --store and the
     scenario's directory are made absolute before the tasks leave the driver."""
     import socket
-    import time
 
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     with socket.socket() as s:
