@@ -13,8 +13,8 @@ Per force evaluation (``coupled_force``, the ``force`` protocol of ``kernels``):
    rates (lateral: material ``Phi q'``; vertical: along the moving wheel, ``Phi q' + V Phi_x q``), plus the
    track's local dynamics under that wheel (below), and the irregularity
    (``tbcstudy.core.excitation.irregularity`` table; its slope times V is the rate the wheel sees);
-3. all wheels' contact forces and Jacobians (``tbcstudy.core.contact.kernel.evaluate_contact``, or the
-   ``tight`` always-in-contact comparison model below);
+3. all wheels' contact forces and Jacobians from the scenario's contact model (a plug-in of
+   ``tbcstudy.core.contact.interface``: the detailed ``kernel.evaluate_contact`` or the ``tight`` model);
 4. forces on the wheelset DOFs, the equal and opposite rail forces projected on the modes (the exact transpose
    of step 2), gravity and the ground-motion inertia loads;
 5. the lateral bump stops between car bodies and bogies (``tbcstudy.core.integrate.stops``).
@@ -29,7 +29,9 @@ follow the average-acceleration Newmark rule (``loc_coef``) from their committed
 from the trial state of the accepted evaluation by ``coupled_record``), so the rail-head motion under wheel i
 is affine in its rail force R: ``u_r = u0 + G R`` and ``u_r' = v0 + Gv R`` per direction (``loc_lin``). The
 force function solves R = R_contact(q, q', u_r(R), u_r'(R)) by Newton on the 2 x 2 system per wheel (the contact
-Jacobian with respect to the rail is minus that with respect to the wheelset), and returns the wheelset
+Jacobian with respect to the rail is minus that with respect to the wheelset), starting from the last
+evaluation's R moved along its condensed Jacobian (``_predict_rail_force``) and backing off halfway where a step
+makes a wheel's mismatch worse (a creep force saturating against the light rail at low speed), and returns the wheelset
 Jacobian with the local modes eliminated, ``J_eff = J - A (I + E^T A)^-1 E^T J``, ``A = -(J_y,z G + J_y',z' Gv)``:
 the outer Newton iteration is then exact in the local track. In ``LOCAL_STATIC`` mode (the static state at
 t = 0, a vertical-plane solve) the vertical local modes are quasi-static, ``u_r = G R`` with
