@@ -67,13 +67,8 @@ def parameters(profile: ContactProfile, context: ModelContext) -> Params:
 @implements(Params)
 @njit(cache=True)
 def evaluate(params, kin, speed, out):
-    """The always-in-contact comparison model of seed Sec. 4.2 (a "tight" wheel-rail contact).
-
-    Knife-edge rail, conical tread, first-order kinematics: the normal force is the Hertz law linearised at the
-    static load and *bilateral* (it may become negative: the wheel never leaves the rail); the flange is a
-    linear lateral spring beyond the flange clearance (the seed's simplified flange contact, Fig. 12b); creep
-    is Kalker's linear law at the static load, not saturated. Same outputs as ``evaluate_contact``.
-    """
+    """Every wheel's forces, states and Jacobians with the tight model (module docstring; the same outputs as
+    ``kernel.evaluate_contact``)."""
     q, qd, rail_disp, rail_vel, irr, irr_rate = kin
     wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws = out
     prm = params.prm
