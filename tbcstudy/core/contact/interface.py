@@ -95,7 +95,9 @@ def contact_forces(params, kin, speed, out):
     raise TypeError("contact_forces is resolved at compile time; call a model's evaluate from Python")
 
 
-@overload(contact_forces, jit_options={"cache": True})
+# "_nrt": the coupled force function is compiled without numba's runtime (tbcstudy.core.integrate.coupled,
+# "No reference counting"); a model's evaluate may allocate, so its implementation gets the runtime back
+@overload(contact_forces, jit_options={"cache": True, "_nrt": True})
 def _contact_forces_overload(params, kin, speed, out):
     evaluate = _IMPLEMENTATIONS.get(getattr(params, "instance_class", None))
     if evaluate is None:

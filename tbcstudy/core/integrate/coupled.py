@@ -50,6 +50,13 @@ is left to the block-Jacobi iteration (see ``kernels``).
 The force function's arguments are one ``CoupledArgs`` (a NamedTuple of named groups, built by
 ``tbcstudy.core.simulate.build_system``); the contact model is a plug-in (``tbcstudy.core.contact.interface``):
 its parameter object's type selects the compiled implementation, so the force function never names a model.
+
+No reference counting. Every function here is compiled with ``_nrt=False``: with numba's runtime on, a call
+increfs and decrefs every array of its NamedTuple arguments (``CoupledArgs`` holds about 50), which LLVM cannot
+remove; a per-wheel helper taking ``kin`` cost 0.36 us a call for 0.01 us of work (measured: the irregularity
+lookup of 16 wheels, 5.8 us -> 0.23 us). Nothing here allocates; the loop (``kernels.run_chunk``) inherits
+the flag from ``coupled_chunk``, and the contact plug-ins, which may allocate, get the runtime back explicitly
+(``interface.contact_forces``). ``tests/integrate/test_compiled_step_does_no_reference_counting.py`` keeps it so.
 """
 
 from __future__ import annotations
@@ -241,7 +248,7 @@ LOCAL_TOL_M = 1.0e-9        # 1e-9 m of rail head: 1.5 N of Hertz force at 1.5e9
 LOCAL_MIN_DET = 0.1         # below this determinant of I + A the Newton step on the rail force is not taken
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _grid(x, x0, dx, n):
     """(j, w) for linear interpolation on x0 + j dx, clamped to [0, n-2]; j = -1 when x is off the grid."""
     s = (x - x0) / dx
@@ -253,7 +260,7 @@ def _grid(x, x0, dx, n):
     return j, s - j
 
 
-@njit(cache=_CACHE, fastmath=True)
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _interp_rows(table, j, w, r, dx, out, i):
     """out[i] (3, n_m) under rail r between grid rows j, j+1 (weight w): channels 0, 1 the (lateral, vertical)
     mode-shape rows, channel 2 the vertical row's x-slope (the exact derivative of the linear interpolation);
@@ -273,7 +280,7 @@ def _interp_rows(table, j, w, r, dx, out, i):
         out[i, 2, m] = (b - a) * idx
 
 
-@njit(cache=_CACHE, fastmath=True)
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _rail_motion(phirow, i, u, v, off, speed, rail_disp, rail_vel):
     """Rail (lateral, vertical) displacement under wheel i (the rows dotted with q) and the rates the contact
     needs (kernel docstring, "Rail rates"): laterally the material velocity Phi_y q'; vertically the rate along
@@ -297,13 +304,13 @@ def _rail_motion(phirow, i, u, v, off, speed, rail_disp, rail_vel):
     rail_vel[i, 1] = w1
 
 
-@njit(cache=_CACHE, fastmath=True)
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _scatter_row(phirow, i, fl, fv, f, off):
     for m in range(phirow.shape[2]):
         f[off + m] += phirow[i, 0, m] * fl + phirow[i, 1, m] * fv
 
 
-@njit(cache=_CACHE, fastmath=True)
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _local_rows(lt, x, loc_phi, i):
     """Local track mode shapes under wheel i at x: ``loc_phi[i, 0]`` = phi_k(xi), ``loc_phi[i, 1]`` = d phi_k/dx
     (linear in the bay coordinate xi = (x - x0)/bay mod 1; zero off the modelled track [x_lo, x_hi], where the
@@ -330,7 +337,7 @@ def _local_rows(lt, x, loc_phi, i):
         loc_phi[i, 1, k] = (b - a) * inv
 
 
-@njit(cache=_CACHE, fastmath=True)
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _local_predict(loc_phi, loc_dir, loc_coef, loc_state, i, speed, static, loc_lin):
     """The affine rail-head response of wheel i's local modes within the step: ``loc_lin[i, d]`` =
     (u0, v0, G, Gv) with u_r = u0 + G R and u_r' = v0 + Gv R for the rail force R in direction d."""
@@ -361,7 +368,7 @@ def _local_predict(loc_phi, loc_dir, loc_coef, loc_state, i, speed, static, loc_
             loc_lin[i, d, 3] += speed * loc_phi[i, 1, k] * p * kinv
 
 
-@njit(cache=_CACHE, fastmath=True)
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _local_trial(loc_phi, loc_dir, loc_coef, loc_state, loc_trial, i, static, fl, fv):
     """Wheel i's local modal state at the end of the step under the rail forces (fl, fv), into loc_trial."""
     for k in range(loc_dir.shape[0]):
@@ -384,7 +391,7 @@ def _local_trial(loc_phi, loc_dir, loc_coef, loc_state, loc_trial, i, static, fl
         loc_trial[i, 2, k] = edd1
 
 
-@njit(cache=_CACHE, fastmath=True)
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _local_matrix(jac_wheel, loc_lin, i):
     """(m00, m01, m10, m11, det) of M = I + A for wheel i, A = -(J_y,z G + J_y',z' Gv) on the (Fy, Fz) rows: the
     derivative of (iterate minus produced rail force) with respect to the iterate."""
@@ -395,7 +402,7 @@ def _local_matrix(jac_wheel, loc_lin, i):
     return m00, m01, m10, m11, m00 * m11 - m01 * m10
 
 
-@njit(cache=_CACHE, fastmath=True)
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _local_update(jac_wheel, wheel_gen, loc_lin, loc_force, i):
     """One Newton step on wheel i's rail force ``loc_force[i]`` from the evaluation just made there."""
     m00, m01, m10, m11, det = _local_matrix(jac_wheel, loc_lin, i)
@@ -412,32 +419,44 @@ def _local_update(jac_wheel, wheel_gen, loc_lin, loc_force, i):
     loc_force[i, 1] -= (-m10 * r0 + m00 * r1) / det
 
 
-@njit(cache=_CACHE, fastmath=True)
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
+def _local_row(jac_wheel, loc_lin, i, r):
+    """Row r of A = -(J_y,z G + J_y',z' Gv) of wheel i (``_local_matrix``), its (lateral, vertical) entries."""
+    return (-(jac_wheel[i, r, 0] * loc_lin[i, 0, 2] + jac_wheel[i, r, 4] * loc_lin[i, 0, 3]),
+            -(jac_wheel[i, r, 1] * loc_lin[i, 1, 2] + jac_wheel[i, r, 5] * loc_lin[i, 1, 3]))
+
+
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _local_condense(jac_wheel, jac_ws, loc_lin, n_ws):
     """Replace each wheel's Jacobian by the one with its local modes eliminated (module docstring) and rebuild
     the wheelset sums."""
-    a = np.empty((5, 2))
     for i in range(2 * n_ws):
-        for r in range(5):
-            for e in range(2):
-                a[r, e] = -(jac_wheel[i, r, e] * loc_lin[i, e, 2] + jac_wheel[i, r, 4 + e] * loc_lin[i, e, 3])
         m00, m01, m10, m11, det = _local_matrix(jac_wheel, loc_lin, i)
         if det < LOCAL_MIN_DET:
             continue          # near singular (see _local_update): the wheel keeps its own Jacobian
+        # row r of A: a_r0, a_r1 (read before the columns 0, 1, 4, 5 they come from are updated below)
+        a00, a01 = _local_row(jac_wheel, loc_lin, i, 0)
+        a10, a11 = _local_row(jac_wheel, loc_lin, i, 1)
+        a20, a21 = _local_row(jac_wheel, loc_lin, i, 2)
+        a30, a31 = _local_row(jac_wheel, loc_lin, i, 3)
+        a40, a41 = _local_row(jac_wheel, loc_lin, i, 4)
         for b in range(jac_wheel.shape[2]):
             y = jac_wheel[i, 1, b]
             z = jac_wheel[i, 2, b]
             s0 = (m11 * y - m01 * z) / det
             s1 = (-m10 * y + m00 * z) / det
-            for r in range(5):
-                jac_wheel[i, r, b] -= a[r, 0] * s0 + a[r, 1] * s1
+            jac_wheel[i, 0, b] -= a00 * s0 + a01 * s1
+            jac_wheel[i, 1, b] -= a10 * s0 + a11 * s1
+            jac_wheel[i, 2, b] -= a20 * s0 + a21 * s1
+            jac_wheel[i, 3, b] -= a30 * s0 + a31 * s1
+            jac_wheel[i, 4, b] -= a40 * s0 + a41 * s1
     for k in range(n_ws):
         for r in range(5):
             for b in range(jac_wheel.shape[2]):
                 jac_ws[k, r, b] = jac_wheel[2 * k, r, b] + jac_wheel[2 * k + 1, r, b]
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _ground_now(t, ground, ag_now):
     """The ground acceleration at t, linear in the run's samples (0 off the record)."""
     for c in range(3):
@@ -450,7 +469,7 @@ def _ground_now(t, ground, ag_now):
                 ag_now[c] = (1.0 - wg) * ground.acceleration[jg, c] + wg * ground.acceleration[jg + 1, c]
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _wheelset_kinematics(u, v, ws_dofs, kin):
     """The contact's wheelset coordinates (y, z, roll, yaw[, x]) and rates from the state."""
     q, qd = kin.q, kin.qd
@@ -463,7 +482,7 @@ def _wheelset_kinematics(u, v, ws_dofs, kin):
             qd[k, 4] = v[ws_dofs[k, 0]]
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _irregularity_under(irr_tab, x, i, r, speed, kin):
     """Irregularity (lateral, vertical) under wheel i on rail r at x, and its rate along the path."""
     table = irr_tab.table
@@ -480,7 +499,7 @@ def _irregularity_under(irr_tab, x, i, r, speed, kin):
     kin.irr_rate[i, 1] = speed * ((1.0 - wi) * table[ji, cz + 4] + wi * table[ji + 1, cz + 4])
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _rails_under_wheels(t, u, v, fa):
     """Steps 1-2 of the module docstring: wheel positions, the modal rail motion under every wheel (rows made
     only when t changes, not in every Newton iteration), the local track's predictor and the irregularity."""
@@ -512,7 +531,7 @@ def _rails_under_wheels(t, u, v, fa):
         _irregularity_under(fa.irregularity, x, i, r, speed, kin)
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _relative_coordinates(kin, loc_base, loc_lin, loc_force, rel):
     """Per wheel, the coordinates its contact forces depend on at the rail-force iterate ``loc_force``: the
     wheelset's, less the rail head's motion (the structure's, the local track's free motion and its response
@@ -535,7 +554,7 @@ def _relative_coordinates(kin, loc_base, loc_lin, loc_force, rel):
         rel[i, 8] = kin.qd[k, 4]
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _predict_rail_force(jac_wheel, rel, rel_prev, loc_force):
     """Move each wheel's rail-force iterate along the last evaluation's condensed Jacobian (``_local_condense``:
     the wheel force with the local track eliminated, so its derivative is that of the converged rail force)
@@ -552,7 +571,7 @@ def _predict_rail_force(jac_wheel, rel, rel_prev, loc_force):
         loc_force[i, 1] -= d1
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _contact_with_local_track(fa):
     """Step 3 with the local track: the rail force of every wheel consistent with its local track (module
     docstring, "Local track"); returns 1 on a NaN mismatch, else 0."""
@@ -615,7 +634,7 @@ def _contact_with_local_track(fa):
     return 0
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _coupled_jacobian(fa, Ju, Jv):
     """The contact stiffness/damping on the wheelsets' DOFs and the bump stops' stiffness (module docstring)."""
     ws_dofs, jac_ws = fa.train.wheelset_dofs, fa.out.jac_ws
@@ -637,7 +656,7 @@ def _coupled_jacobian(fa, Ju, Jv):
     bump_stop_jacobian(Ju, st.dofs, st.coef, st.out)
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def coupled_force(t, u, v, f, Ju, Jv, want_jac, fa):
     """The ``force`` function of the coupled system (module docstring); returns 0, or 1 on a NaN force."""
     if fa.derailment.event[E_FLAG] > 0.0:
@@ -676,7 +695,7 @@ def coupled_force(t, u, v, f, Ju, Jv, want_jac, fa):
     return 0
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def _detect_derailment(t, fa):
     """The derailment event (see EVENT): the first wheel whose LWRRD reaches the derailment threshold
     (scenario indices.lwrrd_threshold_m) or whose rail passes the flange crest, at an accepted state of a
@@ -701,11 +720,19 @@ def _detect_derailment(t, fa):
         in_contact[i] = 1.0 if wheel_out[i, W_N] > 0.0 else 0.0
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
+def _copy3(src, dst):
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            for k in range(src.shape[2]):
+                dst[i, j, k] = src[i, j, k]
+
+
+@njit(cache=_CACHE, _nrt=False)
 def coupled_record(k, t, u, v, a, fa, ra):
     """Detect a derailment after every accepted step, and store every ``stride``-th state's outputs."""
     # the local track modes' state at the accepted step (the last force evaluation was made there)
-    fa.local_work.state[:] = fa.local_work.trial
+    _copy3(fa.local_work.trial, fa.local_work.state)
     _detect_derailment(t, fa)
     if k % ra.stride != 0:
         return None
@@ -762,7 +789,7 @@ def coupled_record(k, t, u, v, a, fa, ra):
 _FORCE, _RECORD = static(coupled_force), static(coupled_record)
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, _nrt=False)
 def coupled_chunk(k0, k1, stepping, lin, state, ctl, work, fa, ra):
     """``kernels.run_chunk`` specialised to the coupled force/record functions, as a module-level function so
     numba can cache its compiled code on disk (a loop taking the functions as arguments is recompiled in

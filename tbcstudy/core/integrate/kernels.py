@@ -148,7 +148,7 @@ class Work(NamedTuple):
 
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def csr_matvec(indptr, indices, data, x, out):
     """out = A @ x for A in CSR arrays; out is overwritten."""
     n = indptr.shape[0] - 1
@@ -159,7 +159,7 @@ def csr_matvec(indptr, indices, data, x, out):
         out[i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def lu_factor(A, piv):
     """In-place LU factorisation with partial pivoting of the square A; piv (n,) int64. False if singular.
 
@@ -191,7 +191,7 @@ def lu_factor(A, piv):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def lu_solve(LU, piv, b, x):
     """x = A^-1 b[:n] from ``lu_factor``'s output (b is not modified)."""
     n = LU.shape[0]
@@ -215,7 +215,7 @@ def lu_solve(LU, piv, b, x):
         x[i] = s / LU[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def block_lu_factor(A, piv, bs):
     """``lu_factor`` of each bs x bs diagonal block of A in place (entries outside the blocks are ignored)."""
     n = A.shape[0]
@@ -225,7 +225,7 @@ def block_lu_factor(A, piv, bs):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def block_lu_solve(LU, piv, b, x, bs):
     """``lu_solve`` of each bs x bs diagonal block (the same operations in the same order, on the block's rows
     in place of a view per block: the views cost more than the arithmetic at bs = 38)."""
@@ -252,7 +252,7 @@ def block_lu_solve(LU, piv, b, x, bs):
             x[i] = s / LU[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _inf_norm(x):
     r = 0.0
     for i in range(x.shape[0]):
@@ -262,7 +262,7 @@ def _inf_norm(x):
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _all_finite(x):
     for i in range(x.shape[0]):
         if not np.isfinite(x[i]):

@@ -60,7 +60,7 @@ class IntegrationResult:
     wall_time_s: float = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def no_record(k, t, u, v, a, fargs, rargs):
     """A record function that stores nothing."""
     return None

@@ -17,7 +17,7 @@ from numba import njit
 _ON, _CLEARANCE, _DEFLECTION_REF, _FORCE_REF, _EXPONENT = range(5)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def bump_stop_forces(u, f, dofs, coef, prm, out):
     """Add the stops' generalised forces to f (n,).
 
@@ -46,7 +46,7 @@ def bump_stop_forces(u, f, dofs, coef, prm, out):
             f[dofs[s, j]] -= coef[s, j] * force
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def bump_stop_jacobian(Ju, dofs, coef, out):
     """Add d(stop forces)/du = -c c^T F'(d) of the last :func:`bump_stop_forces` call to Ju (n_dense, n_dense)."""
     for s in range(dofs.shape[0]):

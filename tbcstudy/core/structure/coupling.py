@@ -19,7 +19,7 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def _point_weights(x0, ln, ey, ez, x, zoff, w):
     """Element index of x on a line (or -1 outside) and the (3, 12) weights w of [lateral, vertical, roll]."""
     n = x0.shape[0]
@@ -49,7 +49,7 @@ def _point_weights(x0, ln, ey, ez, x, zoff, w):
     return e
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, _nrt=True)
 def interpolate_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, q, out):
     """out (n, 3) = [lateral, vertical, roll] at the points for modal coordinates q (nm,)."""
     w = np.zeros((3, 12))
@@ -72,7 +72,7 @@ def interpolate_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, q, ou
                 out[p, c] += w[c, k] * s
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, _nrt=True)
 def scatter_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, F, out):
     """out (nm,) = modal forces of point loads F (n, 3) = [F_lateral, F_vertical, M_roll] (N, N m)."""
     w = np.zeros((3, 12))
@@ -93,7 +93,7 @@ def scatter_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, F, out):
                 out[m] += g * ph[e, k, m]
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, _nrt=True)
 def interpolate2_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, q, qd, out, out_d):
     """Displacement and velocity in one pass (each mode-shape row is read once): out, out_d (n, 3)."""
     w = np.zeros((3, 12))

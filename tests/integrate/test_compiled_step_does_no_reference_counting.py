@@ -1,0 +1,33 @@
+"""The coupled step's compiled functions are built without numba's reference counting (``_nrt=False``).
+
+Why it matters (tbcstudy.core.integrate.coupled, "No reference counting"): with the runtime on, every call of a
+helper increfs and decrefs each array of its NamedTuple arguments, which made a per-wheel lookup cost 30 times
+its work. A helper added without the flag would silently bring that back; these tests fail instead."""
+
+from __future__ import annotations
+
+import numba.core.registry
+import pytest
+
+from tbcstudy.core.integrate import coupled, kernels, loop, stops
+
+# compiled functions that take their flag from the caller: the loop is shared with the moving-load path, whose
+# typed lists need the runtime, and runs without it under coupled_chunk
+INHERIT = {"kernels.run_chunk", "kernels._newmark_step", "kernels._zhai_step"}
+
+
+def _dispatchers(module):
+    for name, obj in vars(module).items():
+        if isinstance(obj, numba.core.registry.CPUDispatcher) and obj.py_func.__module__ == module.__name__:
+            yield f"{module.__name__.rsplit('.', 1)[-1]}.{name}", obj
+
+
+@pytest.mark.parametrize("module", [coupled, kernels, loop, stops], ids=lambda m: m.__name__)
+def test_every_compiled_step_function_is_declared_without_the_runtime(module):
+    found = dict(_dispatchers(module))
+    assert found, f"no compiled functions found in {module.__name__}"
+    with_runtime = sorted(k for k, d in found.items() if k not in INHERIT and d.targetoptions.get("_nrt") is not False)
+    assert with_runtime == [], f"declare these with _nrt=False (or list them in INHERIT, why): {with_runtime}"
+    inheriting = sorted(k for k in found if k in INHERIT)
+    assert all("_nrt" not in found[k].targetoptions for k in inheriting)   # they must take the caller's flag
+
