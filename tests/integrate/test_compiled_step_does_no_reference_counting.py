@@ -10,9 +10,10 @@ import numba.core.registry
 import pytest
 
 from tbcstudy.core.integrate import coupled, kernels, loop, stops
+from tbcstudy.core.structure import moving_load
 
-# compiled functions that take their flag from the caller: the loop is shared with the moving-load path, whose
-# typed lists need the runtime, and runs without it under coupled_chunk
+# compiled functions that take their flag from the caller: the loop runs without the runtime under coupled_chunk
+# and moving_load_chunk, and with it under a caller's own force function (which may allocate)
 INHERIT = {"kernels.run_chunk", "kernels._newmark_step", "kernels._zhai_step"}
 
 
@@ -22,7 +23,7 @@ def _dispatchers(module):
             yield f"{module.__name__.rsplit('.', 1)[-1]}.{name}", obj
 
 
-@pytest.mark.parametrize("module", [coupled, kernels, loop, stops], ids=lambda m: m.__name__)
+@pytest.mark.parametrize("module", [coupled, kernels, loop, stops, moving_load], ids=lambda m: m.__name__)
 def test_every_compiled_step_function_is_declared_without_the_runtime(module):
     found = dict(_dispatchers(module))
     assert found, f"no compiled functions found in {module.__name__}"

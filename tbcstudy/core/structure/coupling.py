@@ -49,14 +49,18 @@ def _point_weights(x0, ln, ey, ez, x, zoff, w):
     return e
 
 
+# The kernels take the lines as padded arrays (``modal.kernel_args``: x0s, lns (n_lines, width), n_el (n_lines,),
+# phis (n_lines, width, 12, nm)), not typed lists, so that the moving-load step can run without numba's
+# reference counting (tbcstudy.core.integrate.coupled, "No reference counting"); they allocate their (3, 12)
+# weights, so they keep the runtime explicitly.
 @nb.njit(cache=True, fastmath=True, _nrt=True)
-def interpolate_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, q, out):
+def interpolate_kernel(x0s, lns, n_el, phis, eys, ezs, rail_line, x, rail, zoff, q, out):
     """out (n, 3) = [lateral, vertical, roll] at the points for modal coordinates q (nm,)."""
     w = np.zeros((3, 12))
     nm = q.shape[0]
     for p in range(x.shape[0]):
         li = rail_line[rail[p]]
-        e = _point_weights(x0s[li], lns[li], eys[li, rail[p]], ezs[li, rail[p]], x[p], zoff[p], w)
+        e = _point_weights(x0s[li, :n_el[li]], lns[li, :n_el[li]], eys[li, rail[p]], ezs[li, rail[p]], x[p], zoff[p], w)
         for c in range(3):
             out[p, c] = 0.0
         if e < 0:
@@ -73,7 +77,7 @@ def interpolate_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, q, ou
 
 
 @nb.njit(cache=True, fastmath=True, _nrt=True)
-def scatter_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, F, out):
+def scatter_kernel(x0s, lns, n_el, phis, eys, ezs, rail_line, x, rail, zoff, F, out):
     """out (nm,) = modal forces of point loads F (n, 3) = [F_lateral, F_vertical, M_roll] (N, N m)."""
     w = np.zeros((3, 12))
     nm = out.shape[0]
@@ -81,7 +85,7 @@ def scatter_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, F, out):
         out[m] = 0.0
     for p in range(x.shape[0]):
         li = rail_line[rail[p]]
-        e = _point_weights(x0s[li], lns[li], eys[li, rail[p]], ezs[li, rail[p]], x[p], zoff[p], w)
+        e = _point_weights(x0s[li, :n_el[li]], lns[li, :n_el[li]], eys[li, rail[p]], ezs[li, rail[p]], x[p], zoff[p], w)
         if e < 0:
             continue
         ph = phis[li]
@@ -94,13 +98,13 @@ def scatter_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, F, out):
 
 
 @nb.njit(cache=True, fastmath=True, _nrt=True)
-def interpolate2_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, q, qd, out, out_d):
+def interpolate2_kernel(x0s, lns, n_el, phis, eys, ezs, rail_line, x, rail, zoff, q, qd, out, out_d):
     """Displacement and velocity in one pass (each mode-shape row is read once): out, out_d (n, 3)."""
     w = np.zeros((3, 12))
     nm = q.shape[0]
     for p in range(x.shape[0]):
         li = rail_line[rail[p]]
-        e = _point_weights(x0s[li], lns[li], eys[li, rail[p]], ezs[li, rail[p]], x[p], zoff[p], w)
+        e = _point_weights(x0s[li, :n_el[li]], lns[li, :n_el[li]], eys[li, rail[p]], ezs[li, rail[p]], x[p], zoff[p], w)
         for c in range(3):
             out[p, c] = 0.0
             out_d[p, c] = 0.0

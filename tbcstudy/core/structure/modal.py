@@ -183,8 +183,18 @@ def modal_model(structure, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ, n_modes: int
 
 
 def _kernel_args(model: ModalModel):
-    return (nb.typed.List(model.line_x0), nb.typed.List(model.line_len), nb.typed.List(model.line_phi),
-            model.line_ey, model.line_ez, np.asarray(model.rail_line, dtype=np.int64))
+    # padded (n_lines, width[, 12, nm]) arrays with each line's element count: the padding is never read
+    n_el = np.array([len(x) for x in model.line_x0], dtype=np.int64)
+    width, n_lines = int(n_el.max()), len(n_el)
+    x0s = np.full((n_lines, width), np.inf)
+    lns = np.ones((n_lines, width))
+    phis = np.zeros((n_lines, width, 12, model.n_modes))
+    for li in range(n_lines):
+        x0s[li, :n_el[li]] = model.line_x0[li]
+        lns[li, :n_el[li]] = model.line_len[li]
+        phis[li, :n_el[li]] = model.line_phi[li]
+    return (x0s, lns, n_el, phis, np.ascontiguousarray(model.line_ey, dtype=float),
+            np.ascontiguousarray(model.line_ez, dtype=float), np.asarray(model.rail_line, dtype=np.int64))
 
 
 _ARGS_CACHE: dict = {}
@@ -329,7 +339,7 @@ def residual_flexibility(structure, model: ModalModel, *, margin_m: float = 10.0
 
 
 @nb.njit(cache=True)
-def residual_kernel(x0s, lns, eys, ezs, rail_line, G, x, rail, zoff, out):
+def residual_kernel(x0s, lns, n_el, eys, ezs, rail_line, G, x, rail, zoff, out):
     """out (n, 3, n, 3) residual flexibility between running points (same bay only), see
     :func:`residual_flexibility`."""
     n = x.shape[0]
@@ -338,7 +348,8 @@ def residual_kernel(x0s, lns, eys, ezs, rail_line, G, x, rail, zoff, out):
     w = np.zeros((3, 12))
     for p in range(n):
         li = rail_line[rail[p]]
-        E[p] = _point_weights(x0s[li], lns[li], eys[li, rail[p]], ezs[li, rail[p]], x[p], zoff[p], w)
+        E[p] = _point_weights(x0s[li, :n_el[li]], lns[li, :n_el[li]], eys[li, rail[p]], ezs[li, rail[p]], x[p],
+                              zoff[p], w)
         W[p] = w
     out[:] = 0.0
     for a in range(n):
@@ -367,7 +378,8 @@ def residual_at_points(model: ModalModel, G, x, rail, *, z_offset=0.0) -> np.nda
     if G is None:
         return out
     a = kernel_args(model)
-    residual_kernel(a[0], a[1], a[3], a[4], a[5], G, x, rail, zoff, out)
+    x0s, lns, n_el, _, eys, ezs, rail_line = a
+    residual_kernel(x0s, lns, n_el, eys, ezs, rail_line, G, x, rail, zoff, out)
     return out
 
 
@@ -377,7 +389,7 @@ def step_loop(geometry, coef, x_start, rail, zoff, v, dt, n_steps, k_contact):
     displacement and velocity are interpolated at them, point forces (here a linear spring
     ``-k_contact * u``) are scattered to modal forces and the modal state is advanced. ``geometry`` is
     ``kernel_args(model)``. Returns the final q."""
-    x0s, lns, phis, eys, ezs, rail_line = geometry
+    x0s, lns, n_el, phis, eys, ezs, rail_line = geometry
     nm = coef.shape[1]
     n = x_start.shape[0]
     q = np.zeros(nm)
@@ -391,12 +403,12 @@ def step_loop(geometry, coef, x_start, rail, zoff, v, dt, n_steps, k_contact):
     for step in range(n_steps):
         for p in range(n):
             x[p] = x_start[p] + v * dt * (step + 1)
-        interpolate2_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, q, qd, u, ud)
+        interpolate2_kernel(x0s, lns, n_el, phis, eys, ezs, rail_line, x, rail, zoff, q, qd, u, ud)
         for p in range(n):
             F[p, 0] = -k_contact * u[p, 0]
             F[p, 1] = -8.0e4 - k_contact * u[p, 1]
             F[p, 2] = 0.0
-        scatter_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, F, f)
+        scatter_kernel(x0s, lns, n_el, phis, eys, ezs, rail_line, x, rail, zoff, F, f)
         newmark_step(coef, f, q, qd, qdd)
     return q
 

@@ -61,18 +61,18 @@ def cancellation_speeds_m_per_s(f1_hz: float, span_m: float, orders=(1, 2, 3)) -
 # The force model of integrate(): constant axle forces on the unit-mass modes (+ uniform support excitation)
 
 # fargs of moving_load_force, by position (x0s .. rail_line are modal.kernel_args):
-# (x0s, lns, phis, eys, ezs, rail_line, behind (n_p,) m behind the first axle, rail (n_p,), zoff (n_p,),
+# (x0s, lns, n_el, phis, eys, ezs, rail_line, behind (n_p,) m behind the first axle, rail (n_p,), zoff (n_p,),
 #  F (n_p, 3) N, x (n_p,) work, gamma (n_m, 3), ag (n_g, 3) m/s2 (n_g = 0: no ground motion),
 #  fp = [speed m/s, ground dt s, t of the cached force s], f_cached (n_m,))
-_I_AG, _I_FP, _I_FCACHE = 12, 13, 14
+_I_AG, _I_FP, _I_FCACHE = 13, 14, 15
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def moving_load_force(t, u, v, f, Ju, Jv, want_jac, fargs):
     """Modal force (n_m,) at time t: the scattered axle forces minus ``gamma @ a_g(t)``; independent of u, v, so
     the (empty) Jacobians are left as they are and a repeated evaluation at the same t (a Newmark iteration)
     copies the cached force."""
-    (x0s, lns, phis, eys, ezs, rail_line, behind, rail, zoff, F, x, gamma, ag, fp, f_cached) = fargs
+    (x0s, lns, n_el, phis, eys, ezs, rail_line, behind, rail, zoff, F, x, gamma, ag, fp, f_cached) = fargs
     nm = f.shape[0]
     if t == fp[2]:
         for m in range(nm):
@@ -80,7 +80,7 @@ def moving_load_force(t, u, v, f, Ju, Jv, want_jac, fargs):
         return 0
     for p in range(x.shape[0]):
         x[p] = fp[0] * t - behind[p]
-    scatter_kernel(x0s, lns, phis, eys, ezs, rail_line, x, rail, zoff, F, f)
+    scatter_kernel(x0s, lns, n_el, phis, eys, ezs, rail_line, x, rail, zoff, F, f)
     if ag.shape[0] > 0:
         k = min(int(t / fp[1] + 0.5), ag.shape[0] - 1)
         for m in range(nm):
@@ -91,7 +91,7 @@ def moving_load_force(t, u, v, f, Ju, Jv, want_jac, fargs):
     return 0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def moving_load_record(k, t, u, v, a, fargs, rargs):
     """Midspan displacement (relative) and acceleration (absolute: + a_g) of every span at step k (every step).
 
@@ -116,7 +116,7 @@ def moving_load_record(k, t, u, v, a, fargs, rargs):
 _FORCE, _RECORD = static(moving_load_force), static(moving_load_record)
 
 
-@nb.njit(cache=CACHE)
+@nb.njit(cache=CACHE, _nrt=False)
 def moving_load_chunk(k0, k1, stepping, lin, state, ctl, work, fargs, rargs):
     """``kernels.run_chunk`` specialised to the moving-load force/record functions (cached on disk and reused by
     every run, where ``run_chunk`` called with the functions as arguments would compile per call site)."""
