@@ -208,20 +208,19 @@ def baseline_correct(a: np.ndarray, dt_s: float, *, weight: np.ndarray | None = 
 
     The c_k minimise the sum of squared displacement over the record subject to zero velocity and zero
     displacement at its end (a KKT system, n_basis + 2 unknowns). a : shape (n,) or (n, m), m/s^2; weight :
-    shape (n,) (e.g. the envelope, which makes the correction vanish where the motion is quiet).
+    shape (n,) (e.g. the envelope, which makes the correction vanish where the motion is quiet). The basis and
+    its KKT matrix are the same for every column and are made once.
     """
     a = np.asarray(a, dtype=float)
-    if a.ndim == 2:
-        return np.stack([baseline_correct(a[:, j], dt_s, weight=weight, n_basis=n_basis,
-                                          first_power=first_power) for j in range(a.shape[1])], axis=1)
-    n = a.shape[0]
-    if n < n_basis + 2 or not np.any(a):
-        return a.copy()
+    columns = a[:, None] if a.ndim == 1 else a
+    n = columns.shape[0]
+    out = columns.copy()
+    if n < n_basis + 2:
+        return out[:, 0] if a.ndim == 1 else out
     s = np.arange(n) / (n - 1)
     basis = s[:, None] ** (np.arange(n_basis) + first_power)
     if weight is not None:
         basis = basis * np.asarray(weight, dtype=float)[:, None]
-    v, d = integrate_motion(a, dt_s)
     vb, db = integrate_motion(basis, dt_s)
     scale = np.linalg.norm(db, axis=0)
     scale[scale == 0.0] = 1.0
@@ -234,9 +233,15 @@ def baseline_correct(a: np.ndarray, dt_s: float, *, weight: np.ndarray | None = 
     m[:k, :k] = db.T @ db
     m[:k, k:] = (cons / cons_scale).T
     m[k:, :k] = cons / cons_scale
-    rhs = np.concatenate([db.T @ d, np.array([v[-1], d[-1]]) / cons_scale[:, 0]])
-    coef = np.linalg.lstsq(m, rhs, rcond=None)[0][:k]
-    return a - basis @ coef
+    for j in range(columns.shape[1]):
+        aj = columns[:, j]
+        if not np.any(aj):
+            continue
+        v, d = integrate_motion(aj, dt_s)
+        rhs = np.concatenate([db.T @ d, np.array([v[-1], d[-1]]) / cons_scale[:, 0]])
+        coef = np.linalg.lstsq(m, rhs, rcond=None)[0][:k]
+        out[:, j] = aj - basis @ coef
+    return out[:, 0] if a.ndim == 1 else out
 
 
 def scale_to_peak(a: np.ndarray, peak: float) -> tuple[np.ndarray, float]:
