@@ -8,7 +8,7 @@ Five studies of workflows/studies/, run through the study service into stores un
 - ``sec44_fixed_wave_gauss``: the same with the 9-point Gauss rule of the magnitude law;
 - ``sec44_random_wave_gh_mc``, ``sec44_random_wave_gauss``: both again with a random wave and irregularity in
   every run (1,000 Monte-Carlo runs);
-- ``sec44_variance_crossed``: 9 Gauss magnitudes x 12 waves x 12 irregularities, for the share of the
+- ``sec44_variance_crossed``: 9 Gauss magnitudes x 8 waves x 8 irregularities, for the share of the
   variance the magnitude explains (tbcstudy.stochastic.variance) and for the PEM-in-magnitude estimate
   averaged over waves.
 
@@ -19,7 +19,7 @@ errors and the verdict (good enough where |error| <= ``--z``); ``variance_shares
 and ``compare_<case>_<rule>.png`` (Monte-Carlo estimates against the number of runs, the PEM as a line).
 
     python workflows/pem_vs_mc_real.py --smoke            # 1 car, 2 spans, dt 2e-4 s; 5-point rules; ~2.5 min
-    python workflows/pem_vs_mc_real.py --workers 2        # the full campaign: 3,332 runs of sec44
+    python workflows/pem_vs_mc_real.py --workers 2        # the full campaign: 2,612 runs of sec44
 
 Re-running finishes what is missing; the stores can also be filled by ``tbcstudy study STUDY --store STORE``
 (e.g. on a cluster) and this script then only analyses them.

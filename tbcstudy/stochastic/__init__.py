@@ -33,8 +33,10 @@ from .fragility import (
     Fragility,
     FragilityAssessment,
     FragilityBound,
+    StripeFragility,
     assess_fragility,
     fit_fragility,
+    fit_stripes,
     fragility_bound,
     group_by_intensity,
 )
@@ -58,6 +60,7 @@ from .reliability import (
     wilson_interval,
 )
 from .sampling import mc_estimate, run_seed_ints, run_seeds, running_estimates, sample, uniform_sample
+from .variance import VarianceShares, variance_shares
 
 __all__ = [
     "TruncatedGutenbergRichter", "attenuation_pga", "attenuation_coefficients", "as_distribution",
@@ -73,5 +76,6 @@ __all__ = [
     "clopper_pearson_interval",
     "sample", "uniform_sample", "run_seeds", "run_seed_ints", "mc_estimate", "running_estimates",
     "fit_fragility", "Fragility", "group_by_intensity", "assess_fragility", "FragilityAssessment", "FragilityBound",
-    "fragility_bound", "FRAGILITY_STATUS",
+    "fragility_bound", "FRAGILITY_STATUS", "fit_stripes", "StripeFragility",
+    "variance_shares", "VarianceShares",
 ]

@@ -1,5 +1,6 @@
 """``tbcstudy compare STORE``: the point estimate method against Monte Carlo, for a store holding both designs
-of the same random variables.
+of the same random variables, or (``--mc OTHER``, :func:`paired_tree`) the PEM of one store against the Monte
+Carlo of another store of the same scenario.
 
 For each response's whole-run peak (the largest |value| over every dim but ``run`` and over time, as in
 ``analysis.peak``) and, with a sweep, for each sweep point:
@@ -63,6 +64,31 @@ def _groups(tree, url: str):
         raise CompareError(f"{url}: the PEM's random variables {rp} and the Monte-Carlo's {rm} differ; compare "
                            "needs both designs of the same variables")
     return pem, mc
+
+
+def paired_tree(pem_store, mc_store, *, storage_options: Mapping | None = None):
+    """An in-memory tree with the PEM design (pem/) of ``pem_store`` and the Monte-Carlo design (mc/) of
+    ``mc_store``, for :func:`collect`, :func:`compare_store` and :func:`compare_figures`: e.g. a Gauss-rule PEM
+    study against the Monte Carlo a Gauss-Hermite study ran. Both must hold the same base scenario with the same
+    overrides (the root attributes ``scenario`` and ``scenario_overrides``), else CompareError; the outputs
+    table (thresholds) is the Monte-Carlo store's."""
+    import xarray as xr
+
+    trees = {}
+    for role, store, group in (("PEM", pem_store, "pem"), ("Monte-Carlo", mc_store, "mc")):
+        url = st.store_url(store)
+        tree = st.open_store(url, storage_options=storage_options)
+        if group not in tree.children:
+            raise CompareError(f"{url}: holds the design(s) {list(tree.children) or 'none'}; as the {role} store "
+                               f"it needs a {group}/ design")
+        trees[group] = (url, tree)
+    (pem_url, pem_tree), (mc_url, mc_tree) = trees["pem"], trees["mc"]
+    for key in ("scenario", "scenario_overrides"):
+        if str(pem_tree.attrs.get(key, "")) != str(mc_tree.attrs.get(key, "")):
+            raise CompareError(f"{pem_url} and {mc_url}: their root attribute {key!r} differs; the PEM and the "
+                               "Monte Carlo compared must be of the same base scenario")
+    return xr.DataTree.from_dict({"/": xr.Dataset(attrs=dict(mc_tree.attrs)), "pem": pem_tree["pem"].to_dataset(),
+                                  "mc": mc_tree["mc"].to_dataset()})
 
 
 def study_outputs(attrs: Mapping) -> dict:
@@ -265,7 +291,7 @@ def format_table(df) -> str:
 
 
 def cmd_compare(args) -> int:
-    """``tbcstudy compare STORE [--csv|--json] [--out DIR]``: exit 2 without both designs."""
+    """``tbcstudy compare STORE [--mc STORE] [--csv|--json] [--out DIR]``: exit 2 without both designs."""
     if not 0.0 < args.confidence < 1.0:
         print(f"tbcstudy: error: --confidence {args.confidence}: allowed: between 0 and 1", file=sys.stderr)
         return 2
@@ -273,9 +299,10 @@ def cmd_compare(args) -> int:
         print(f"tbcstudy: error: --bootstrap {args.bootstrap}: allowed: >= 100", file=sys.stderr)
         return 2
     try:
-        data = collect(args.store)
-        df = compare_store(args.store, confidence=args.confidence, bootstrap=args.bootstrap, collected=data)
-        files = compare_figures(args.store, args.out, confidence=args.confidence, collected=data) if args.out \
+        source = paired_tree(args.store, args.mc) if args.mc else args.store
+        data = collect(source)
+        df = compare_store(source, confidence=args.confidence, bootstrap=args.bootstrap, collected=data)
+        files = compare_figures(source, args.out, confidence=args.confidence, collected=data) if args.out \
             else []
     except (CompareError, st.StoreError) as exc:
         print(f"tbcstudy: error: {exc}", file=sys.stderr)
@@ -301,8 +328,11 @@ def register(subparsers) -> None:
         "compare", help="PEM against Monte Carlo for a store holding both designs",
         description="Mean, standard deviation and threshold exceedance of each response's whole-run peak, and the "
                     "moment histories, PEM beside Monte Carlo with its confidence intervals and the PEM's error in "
-                    "Monte-Carlo standard errors. Exit 2 if the store lacks one of the designs.")
+                    "Monte-Carlo standard errors. With --mc the Monte Carlo comes from a second store of the same "
+                    "scenario. Exit 2 if the store lacks one of the designs.")
     p.add_argument("store", help="zarr store: path or fsspec URL")
+    p.add_argument("--mc", metavar="STORE", help="take the Monte-Carlo design from this store (same base scenario) "
+                   "and the PEM from STORE")
     fmt = p.add_mutually_exclusive_group()
     fmt.add_argument("--json", action="store_true", help="a JSON list of row objects")
     fmt.add_argument("--csv", action="store_true", help="CSV with a header row")

@@ -134,3 +134,34 @@ def test_confidence_intervals_cover_the_true_moments_about_95_percent_of_the_tim
     coverage = hits / trials
     assert 0.92 <= coverage[0] <= 0.98, coverage
     assert 0.88 <= coverage[1] <= 0.98 and 0.88 <= coverage[2] <= 0.98, coverage
+
+
+def test_compare_takes_the_monte_carlo_of_a_second_store_of_the_same_scenario(both, tmp_path, client, capsys):
+    # a Gauss-rule PEM in its own store against the Monte Carlo of another (the campaign's layout)
+    gauss = make_study(points=9, samples=0, thresholds=(0.004, 0.02))
+    gauss["pem"]["rule"] = "gauss"
+    url = str(tmp_path / "gauss.zarr")
+    run_study(load_study(gauss), url, client=client)
+    assert cli.main(["compare", url, "--mc", both, "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    mean = next(r for r in rows if r["variable"] == "lwrrd" and r["quantity"] == "mean")
+    xm = peaks(tbcstudy.open_store(both)["mc"], ["lwrrd"])["lwrrd_peak"].values
+    pem = peaks(tbcstudy.open_store(url)["pem"], ["lwrrd"])
+    w = pem["weight"].values / pem["weight"].values.sum()
+    assert mean["pem_runs"] == 9 and mean["mc_runs"] == 200
+    assert mean["mc"] == pytest.approx(xm.mean(), rel=1e-12)
+    assert mean["pem"] == pytest.approx(np.sum(w * pem["lwrrd_peak"].values), rel=1e-12)
+    # both Gauss rules integrate the smooth stand-in to within the Monte-Carlo noise
+    assert abs(mean["pem_error_se"]) < 3.0
+
+
+def test_compare_refuses_a_second_store_of_another_scenario(both, tmp_path, client, capsys):
+    other = make_study(points=3, samples=0)
+    other["scenario"]["train"]["speed_kmh"] = 300.0
+    url = str(tmp_path / "other.zarr")
+    run_study(load_study(other), url, client=client)
+    assert cli.main(["compare", url, "--mc", both]) == 2
+    err = capsys.readouterr().err
+    assert "'scenario' differs" in err and url in err
+    assert cli.main(["compare", both, "--mc", url]) == 2          # the second store has no mc/ design
+    assert "as the Monte-Carlo store it needs a mc/ design" in capsys.readouterr().err
