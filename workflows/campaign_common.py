@@ -113,6 +113,7 @@ def markdown(rows: list[dict], columns: list[str], *, floats: str = ".4g") -> st
 def cost_lines(name: str, cost: dict, full_runs: int, per_run_full_s: float, workers: int = 2) -> list[str]:
     """Printed lines: measured cost per run and the projected full campaign (key: value, for the tests)."""
     hours = full_runs * per_run_full_s / 3600.0 / max(workers, 1)
-    return [f"{name}_smoke_runs: {cost['runs']}", f"{name}_smoke_seconds_per_run: {cost['median_s']:.3f}",
+    # "measured": the store's own runs (the smoke store under --smoke, the campaign's otherwise)
+    return [f"{name}_measured_runs: {cost['runs']}", f"{name}_measured_seconds_per_run: {cost['median_s']:.3f}",
             f"{name}_full_runs: {full_runs}", f"{name}_full_seconds_per_run_projected: {per_run_full_s:.2f}",
             f"{name}_full_hours_on_{workers}_workers_projected: {hours:.2f}"]

@@ -66,22 +66,13 @@ def store_paths(out: Path, smoke: bool) -> dict[str, Path]:
     return {k: out / f"{f}{'_smoke' if smoke else ''}.zarr" for k, (f, _) in STUDIES.items()}
 
 
-def pair_tree(pem_tree, mc_tree):
-    """An in-memory tree with the PEM group of one store and the Monte-Carlo group (and outputs) of another,
-    for tbcstudy.study.compare."""
-    import xarray as xr
-
-    return xr.DataTree.from_dict({"/": xr.Dataset(attrs=dict(mc_tree.attrs)), "pem": pem_tree["pem"].to_dataset(),
-                                  "mc": mc_tree["mc"].to_dataset()})
-
-
 def crossed_array(tree, name: str):
     """(y (magnitude, wave, irregularity) of the whole-run peak of ``name``, magnitude points, weights,
     dropped) from the crossed design's PEM group; waves or irregularities with a failed run are dropped whole
     (a crossed design needs every combination) and counted in ``dropped``."""
     from tbcstudy.study.sweep import unstack_sweep
 
-    g = unstack_sweep(tree["pem"], with_peaks=True)
+    g = unstack_sweep(tree["pem"], with_peaks=True, histories=False)
     y = g[f"{name}_peak"].transpose("sample", "earthquake_seed", "irregularity_seed")
     ok = (g["status"] == 1).transpose("sample", "earthquake_seed", "irregularity_seed").values
     y = np.where(ok, y.values, np.nan)
@@ -118,10 +109,19 @@ def crossed_rows(tree, mc_table, thresholds: dict, z_limit: float, bootstrap: in
                                 "runs": int(y.size), "waves": y.shape[1], "irregularities": y.shape[2],
                                 "dropped_waves": dropped["waves"], "dropped_irregularities":
                                     dropped["irregularities"]})
-        estimates = {"mean": r.mean, "std": math.sqrt(max(r.variance, 0.0))}
+        # the crossed design's own sampling error (8 waves x 8 irregularities are a sample too): the mean's from
+        # its variance components, the std's from the pigeonhole bootstrap, a probability's as the mean of the
+        # indicator
+        sd_boot = np.sqrt(np.clip(r.bootstrap.sum(axis=1), 0.0, None)) if r.bootstrap.size else np.zeros(0)
+        estimates = {"mean": (r.mean, r.mean_standard_error),
+                     "std": (math.sqrt(max(r.variance, 0.0)), float(np.std(sd_boot, ddof=1)) if sd_boot.size > 1
+                             else math.nan)}
         for c in thresholds.get(name, []):
-            estimates[f"P(peak > {c:g})"] = float(np.einsum("i,ijk->", w, (y > c).astype(float)) / np.prod(y.shape[1:]))
-        for quantity, value in estimates.items():
+            ind = (y > c).astype(float)
+            p_se = (variance_shares(ind, names=AXES, random=(False, True, True), weights=(w, None, None))
+                    .mean_standard_error if np.ptp(ind) > 0 else 0.0)
+            estimates[f"P(peak > {c:g})"] = (float(np.einsum("i,ijk->", w, ind) / np.prod(y.shape[1:])), p_se)
+        for quantity, (value, pem_se) in estimates.items():
             ref = mc_table[(mc_table.variable == name) & (mc_table.quantity == quantity)
                            & (mc_table.pem_estimator == "weighted points")]
             if ref.empty:
@@ -130,12 +130,16 @@ def crossed_rows(tree, mc_table, thresholds: dict, z_limit: float, bootstrap: in
             rows.append(_verdict({"case": "random wave", "estimator": CROSSED_LABEL, "variable": name,
                                   "units": ref.units, "quantity": quantity, "pem": value, "mc": ref.mc,
                                   "mc_low": ref.mc_low, "mc_high": ref.mc_high, "mc_se": ref.mc_se,
-                                  "pem_runs": int(y.size), "mc_runs": int(ref.mc_runs)}, z_limit))
+                                  "pem_se": pem_se, "pem_runs": int(y.size), "mc_runs": int(ref.mc_runs)}, z_limit))
     return rows, shares_rows, shares
 
 
 def _verdict(row: dict, z_limit: float) -> dict:
-    se = row["mc_se"]
+    """pem_error_se = (PEM - MC) / SE, SE = the Monte-Carlo standard error, combined with the estimate's own
+    (``pem_se``) where it has one (the crossed design, a sample of waves and irregularities itself)."""
+    pem_se = row.get("pem_se", 0.0)
+    pem_se = pem_se if pem_se is not None and math.isfinite(pem_se) else 0.0
+    se = math.hypot(row["mc_se"], pem_se)
     z = (row["pem"] - row["mc"]) / se if se and se > 0 else math.nan
     row["pem_error_se"] = z
     row["pem_rel_error"] = (row["pem"] - row["mc"]) / abs(row["mc"]) if row["mc"] else math.nan
@@ -169,12 +173,12 @@ def analyse(trees: dict, study_objs: dict, out: Path, *, z_limit: float, bootstr
     import pandas as pd
 
     from tbcstudy.plots import campaign as plots
-    from tbcstudy.study.compare import collect, compare_figures, compare_store
+    from tbcstudy.study.compare import collect, compare_figures, compare_store, paired_tree
 
     out.mkdir(parents=True, exist_ok=True)
     rows, files, tables = [], [], {}
     for case, estimator, pem_key, mc_key in PAIRS:
-        tree = pair_tree(trees[pem_key], trees[mc_key])
+        tree = paired_tree(trees[pem_key], trees[mc_key])
         data = collect(tree)
         table = compare_store(tree, collected=data, bootstrap=bootstrap)
         tables[(case, pem_key)] = table
@@ -191,11 +195,13 @@ def analyse(trees: dict, study_objs: dict, out: Path, *, z_limit: float, bootstr
     rows += crows
     df = pd.DataFrame(rows)
     df.to_csv(out / "pem_vs_mc.csv", index=False)   # with the moment-history rows; the .md and figure without
-    cols = ["case", "estimator", "variable", "quantity", "pem", "mc", "mc_low", "mc_high", "pem_error_se", "verdict",
-            "pem_runs", "mc_runs"]
+    cols = ["case", "estimator", "variable", "quantity", "pem", "pem_se", "mc", "mc_low", "mc_high", "pem_error_se",
+            "verdict", "pem_runs", "mc_runs"]
     note = "smoke, to be replaced: " if smoke else ""
     header = (f"# PEM against Monte Carlo on the coupled solver ({note}sec44)\n\n"
-              f"Good enough: |PEM - MC| <= {z_limit:g} Monte-Carlo standard errors. Made by "
+              f"Good enough: |PEM - MC| <= {z_limit:g} standard errors: the Monte-Carlo one, combined with the "
+              "estimate's own (`pem_se`) for the crossed design, whose 8 waves x 8 irregularities are a sample "
+              "too; `pem_se` is empty for the 9-point rules, whose error is what is measured. Made by "
               f"`python workflows/pem_vs_mc_real.py{' --smoke' if smoke else ''}`.\n\n")
     df = df[~df.quantity.isin(["mean(t)", "std(t)"])].reset_index(drop=True)
     lw = df[df.variable == "lwrrd"]

@@ -35,6 +35,7 @@ independently, the exact axes are kept; it is conservative for crossed designs.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -53,6 +54,7 @@ class VarianceShares:
     variance : sum of ``components``: the estimate of Var[y]
     first_order, total : (d,) Sobol indices per factor
     bootstrap : (B, n_subsets) bootstrap replicates of ``components`` (empty without a bootstrap)
+    random, sizes : (d,) whether each axis is a random one, and its number of points or draws
     """
 
     names: tuple[str, ...]
@@ -64,6 +66,23 @@ class VarianceShares:
     first_order: np.ndarray
     total: np.ndarray
     bootstrap: np.ndarray = field(default_factory=lambda: np.empty((0, 0)), repr=False)
+    random: tuple[bool, ...] = ()
+    sizes: tuple[int, ...] = ()
+
+    @property
+    def mean_standard_error(self) -> float:
+        """Standard error of ``mean`` over the random axes' draws: sqrt(sum of sigma2_S / prod_{j in S} K_j)
+        over the subsets S of random axes only. A term with an exact axis integrates to zero in the weighted
+        mean (its weighted mean over that axis vanishes), so only the random axes' own terms leave noise: with
+        8 waves and 8 irregularities, sigma2_wave / 8 + sigma2_irregularity / 8 + sigma2_interaction / 64.
+        Negative components (zero within the noise) count as zero."""
+        if not self.random:
+            raise ValueError("no design sizes recorded: made by an older variance_shares")
+        v = 0.0
+        for s, c in zip(self.subsets, self.components, strict=True):
+            if all(self.random[j] for j in s):
+                v += max(float(c), 0.0) / float(np.prod([self.sizes[j] for j in s]))
+        return math.sqrt(v)
 
     def share(self, subset: Sequence[str]) -> float:
         """sigma2_S / Var[y] of the subset of factors named (e.g. ``("magnitude", "wave")`` for their
@@ -197,7 +216,8 @@ def variance_shares(y, *, names: Sequence[str], random: Sequence[bool], weights:
     var = float(comp.sum())
     first = np.array([comp[subsets.index((j,))] / var for j in range(d)])
     total = np.array([sum(comp[i] for i, s in enumerate(subsets) if j in s) / var for j in range(d)])
-    return VarianceShares(names, subsets, comp, raw, mean, var, first, total, boot)
+    return VarianceShares(names, subsets, comp, raw, mean, var, first, total, boot, random,
+                          tuple(int(k) for k in y.shape))
 
 
 __all__ = ["VarianceShares", "variance_shares"]

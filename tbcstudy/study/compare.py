@@ -68,16 +68,19 @@ def _groups(tree, url: str):
 
 def paired_tree(pem_store, mc_store, *, storage_options: Mapping | None = None):
     """An in-memory tree with the PEM design (pem/) of ``pem_store`` and the Monte-Carlo design (mc/) of
-    ``mc_store``, for :func:`collect`, :func:`compare_store` and :func:`compare_figures`: e.g. a Gauss-rule PEM
-    study against the Monte Carlo a Gauss-Hermite study ran. Both must hold the same base scenario with the same
-    overrides (the root attributes ``scenario`` and ``scenario_overrides``), else CompareError; the outputs
-    table (thresholds) is the Monte-Carlo store's."""
+    ``mc_store`` (paths, URLs or opened stores), for :func:`collect`, :func:`compare_store` and
+    :func:`compare_figures`: e.g. a Gauss-rule PEM study against the Monte Carlo a Gauss-Hermite study ran.
+    Both must hold the same base scenario with the same overrides (the root attributes ``scenario`` and
+    ``scenario_overrides``), else CompareError; the outputs table (thresholds) is the Monte-Carlo store's."""
     import xarray as xr
 
     trees = {}
     for role, store, group in (("PEM", pem_store, "pem"), ("Monte-Carlo", mc_store, "mc")):
-        url = st.store_url(store)
-        tree = st.open_store(url, storage_options=storage_options)
+        if hasattr(store, "children"):          # an opened store (DataTree)
+            url, tree = f"<{role} tree>", store
+        else:
+            url = st.store_url(store)
+            tree = st.open_store(url, storage_options=storage_options)
         if group not in tree.children:
             raise CompareError(f"{url}: holds the design(s) {list(tree.children) or 'none'}; as the {role} store "
                                f"it needs a {group}/ design")

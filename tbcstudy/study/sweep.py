@@ -194,7 +194,7 @@ def peaks(ds, names=None):
     return out
 
 
-def unstack_sweep(ds, *, with_peaks: bool = False):
+def unstack_sweep(ds, *, with_peaks: bool = False, histories: bool = True):
     """``run`` replaced by the sweep's own dimensions: one per grid key (named after its coordinate, e.g.
     ``speed_kmh``, ``pga_lateral_g``), ``zip_point`` for zipped lists, and ``sample`` (the PEM point or
     Monte-Carlo sample within a sweep point) when a sweep point holds more than one run.
@@ -202,11 +202,19 @@ def unstack_sweep(ds, *, with_peaks: bool = False):
     ds : a method group of a store (Dataset or DataTree node) that holds a sweep. Other per-run coordinates
     (seeds, random variables, scenario keys) become coordinates on the new dimensions.
     with_peaks : add ``{name}_peak`` of every response first (:func:`peaks`)
+    histories : False drops every time-dependent variable first (e.g. keep only the peaks: far less to read)
+
+    The group is read into memory before it is unstacked: unstacking reorders ``run``, and on a lazily opened
+    store xarray would make that a vectorised zarr selection, one Python step per element (measured: more than
+    10 minutes for 576 sec44 runs, against seconds to read them).
     """
     import pandas as pd
     import xarray as xr
 
     ds = peaks(ds) if with_peaks else _dataset(ds)
+    if not histories and "time" in ds.dims:
+        ds = ds.drop_dims("time")
+    ds = ds.load()
     dims = _json_attr(ds, "sweep_dims", None)
     if dims is None:
         raise ValueError("this group holds no sweep (no sweep_dims attribute): nothing to unstack")

@@ -37,8 +37,8 @@ def test_pem_vs_mc_real_smoke_compares_both_rules_and_splits_the_variance(tmp_pa
     # unbiased shares of 3 magnitudes x 2 waves x 2 irregularities (noisy: one may be negative)
     assert v["lwrrd_first_order_share_magnitude"] == pytest.approx(0.30229, abs=1e-3)
     assert v["lwrrd_first_order_share_wave"] == pytest.approx(0.399716, abs=1e-3)
-    assert v["pem_vs_mc_smoke_runs"] == 11
-    assert v["pem_vs_mc_full_runs"] == 9 + 1000 + 9 + 9 + 1000 + 9 + 9 * 12 * 12
+    assert v["pem_vs_mc_measured_runs"] == 11
+    assert v["pem_vs_mc_full_runs"] == 9 + 1000 + 9 + 9 + 1000 + 9 + 9 * 8 * 8
     for f in ("pem_vs_mc.csv", "pem_vs_mc.md", "variance_shares.csv", "pem_error.png", "variance_shares.png",
               "conditional_mean.png", "compare_fixed_gh.png", "compare_random_gauss.png"):
         assert (tmp_path / f).exists(), f

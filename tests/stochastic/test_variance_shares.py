@@ -75,6 +75,26 @@ def test_random_axes_give_unbiased_components_where_the_empirical_anova_is_biase
     assert bias > 6 * se_raw
 
 
+def test_the_standard_error_of_the_design_mean_matches_its_scatter_over_designs():
+    # magnitude-like x1 on quadrature, x2 and x3 as K = 6 and 4 random draws: the stated standard error of the
+    # design's mean (sigma2_2 / 6 + sigma2_3 / 4 + sigma2_23 / 24; the x1 terms integrate out) agrees with the
+    # scatter of the mean over 3000 designs, and the mean itself is unbiased (closed-form E[Y] = a / 2)
+    x, w = _legendre(30)
+    rng = np.random.default_rng(5)
+    means, stated = [], []
+    for _ in range(3000):
+        x2, x3 = rng.uniform(-math.pi, math.pi, 6), rng.uniform(-math.pi, math.pi, 4)
+        r = variance_shares(ishigami(*np.meshgrid(x, x2, x3, indexing="ij")), names=("m", "w", "i"),
+                            random=(False, True, True), weights=(w, None, None))
+        means.append(r.mean)
+        stated.append(r.mean_standard_error)
+    means = np.array(means)
+    true_se = math.sqrt(TRUE[(1,)] / 6 + TRUE[(2,)] / 4)       # the Ishigami x2-x3 interaction is 0
+    assert means.std(ddof=1) == pytest.approx(true_se, rel=0.05)
+    assert np.mean(stated) == pytest.approx(true_se, rel=0.1)
+    assert abs(means.mean() - A / 2) < 4 * true_se / math.sqrt(len(means))
+
+
 def test_additive_function_has_no_interaction_and_total_equals_first_order():
     rng = np.random.default_rng(3)
     g1, g2 = rng.normal(size=7), rng.normal(size=9)

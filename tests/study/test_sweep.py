@@ -342,6 +342,23 @@ def test_string_and_boolean_sweep_values_are_coordinates_you_can_select_on(tmp_p
     assert set(grid.irregularity.values) == {"german_low", "german_high"}
 
 
+
+def test_unstacking_a_stored_sweep_without_histories_keeps_the_same_peaks(tmp_path, client):
+    study = load_study(sweep_study({"train.speed_kmh": [200.0, 300.0], "earthquake.seed": [1, 2, 3]}))
+    run_study(study, tmp_path / "s.zarr", client=client)
+    node = tbcstudy.open_store(tmp_path / "s.zarr")["sweep"]           # lazily opened, as the campaigns read it
+    full = unstack_sweep(node, with_peaks=True)
+    light = unstack_sweep(node, with_peaks=True, histories=False)
+    assert "time" not in light.dims and "lwrrd" not in light and "time" in full.dims
+    assert light["lwrrd_peak"].dims == ("speed_kmh", "earthquake_seed") == full["lwrrd_peak"].dims
+    np.testing.assert_array_equal(light["lwrrd_peak"].values, full["lwrrd_peak"].values)
+    # the same run lands in the same cell: the peak of run (300 km/h, seed 2) read from the stacked group
+    ds = node.to_dataset()
+    run = int(np.flatnonzero((ds.speed_kmh.values == 300.0) & (ds.earthquake_seed.values == 2))[0])
+    stacked = peaks(ds, ["lwrrd"])["lwrrd_peak"].values[run]
+    assert light["lwrrd_peak"].sel(speed_kmh=300.0, earthquake_seed=2).item() == stacked
+
+
 # 0.3.0's public names of tbcstudy.study.sweep, which now live in coords, spec, design and store (re-exported)
 SWEEP_NAMES_0_3_0 = (
     "MAX_POINTS", "SWEEP_KINDS", "RESERVED", "GENERIC_LEAVES", "UNIT_SUFFIXES", "REASON_CHARS", "INDEX_VARIABLES",
