@@ -722,6 +722,7 @@ def _detect_derailment(t, fa):
 
 @njit(cache=_CACHE, _nrt=False)
 def _copy3(src, dst):
+    """dst[...] = src for (n, m, k) arrays, as loops: a slice assignment needs numba's runtime."""
     for i in range(src.shape[0]):
         for j in range(src.shape[1]):
             for k in range(src.shape[2]):
