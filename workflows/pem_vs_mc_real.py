@@ -200,7 +200,7 @@ def analyse(trees: dict, study_objs: dict, out: Path, *, z_limit: float, bootstr
     note = "smoke, to be replaced: " if smoke else ""
     header = (f"# PEM against Monte Carlo on the coupled solver ({note}sec44)\n\n"
               f"Good enough: |PEM - MC| <= {z_limit:g} standard errors: the Monte-Carlo one, combined with the "
-              "estimate's own (`pem_se`) for the crossed design, whose 8 waves x 8 irregularities are a sample "
+              "estimate's own (`pem_se`) for the crossed design, whose waves and irregularities are a sample "
               "too; `pem_se` is empty for the 9-point rules, whose error is what is measured. Made by "
               f"`python workflows/pem_vs_mc_real.py{' --smoke' if smoke else ''}`.\n\n")
     df = df[~df.quantity.isin(["mean(t)", "std(t)"])].reset_index(drop=True)
