@@ -102,11 +102,11 @@ WHEEL_OUTPUTS = ("lwrrd", "derailment_factor", "offload_factor", "wheel_normal_f
                  "wheel_vertical_force", "contact_state", "wheelset_lateral_displacement")
 CAR_OUTPUTS = ("carbody_acceleration", "carbody_displacement")
 BRIDGE_OUTPUTS = ("bridge_displacement", "bridge_acceleration")
-# Cost model of one coupled run, measured on workflows/configs/sec44.toml (4 cars, 27 542 steps of 1e-4 s in
-# 11.5 s after compilation: realtime factor 0.24): wall time per step and car; the excitation arrays held on
-# the step axis (ground acceleration, velocity, displacement per component, the irregularity under each
-# wheelset) are about 80 bytes per step.
-SECONDS_PER_STEP_PER_CAR = 1.05e-4
+# Cost model of one coupled run, measured on workflows/configs/sec44.toml (4 cars) by 0.4.2: 11 017 steps of the
+# default 2.5e-4 s in 0.32 s with Zhai's scheme (7.3e-6 s per step and car) and 0.61 s with Newmark (1.4e-5 s);
+# the bound takes the slower scheme. The excitation arrays held on the step axis (ground acceleration, velocity,
+# displacement per component, the irregularity under each wheelset) are about 80 bytes per step.
+SECONDS_PER_STEP_PER_CAR = 1.4e-5
 COMPILE_SECONDS = 20.0
 BYTES_PER_STEP = 80
 

@@ -43,10 +43,12 @@ from tbcstudy.core.integrate.coupled import (
     LC_MODE,
     LC_NOCONV,
     LC_PREDICT,
+    LC_WHEELSET_EVALUATIONS,
     LOCAL_DYNAMIC,
     LOCAL_MAX_ITERATIONS,
     LOCAL_STATIC,
     MECHANISMS,
+    N_LOCAL_CTL,
     N_REL,
     CoupledArgs,
     Derailment,
@@ -299,19 +301,24 @@ def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple[LocalTrac
     directions, bay, extent and Newmark coefficients at dt; the per-wheel states and work arrays."""
     lt = modes.local
     if lt is None:
-        arrays = LocalTrackArrays(np.zeros((2, 0)), np.zeros(0, dtype=np.int64), 0.0, 1.0, -np.inf, np.inf,
+        arrays = LocalTrackArrays(np.zeros((2, 0)), np.zeros(0, dtype=np.int64), 0, 0.0, 1.0, -np.inf, np.inf,
                                   np.zeros((11, 0)))
     else:
-        coef = np.ascontiguousarray(np.vstack([newmark_coefficients(lt.omega, lt.zeta, dt), lt.omega ** 2]))
-        arrays = LocalTrackArrays(_writeable(lt.shape, float),
-                                  _writeable(lt.direction, np.int64), float(lt.x0_m),
-                                  float(lt.bay_m), float(modes.track_x_m[0]), float(modes.track_x_m[1]), coef)
+        # the compiled step takes the lateral modes first (coupled._local_predict: one loop per direction)
+        order = np.argsort(lt.direction, kind="stable")
+        omega, zeta = lt.omega[order], lt.zeta[order]
+        coef = np.ascontiguousarray(np.vstack([newmark_coefficients(omega, zeta, dt), omega ** 2]))
+        arrays = LocalTrackArrays(_writeable(lt.shape[:, order], float),
+                                  _writeable(lt.direction[order], np.int64), int(np.sum(lt.direction == 0)),
+                                  float(lt.x0_m), float(lt.bay_m), float(modes.track_x_m[0]),
+                                  float(modes.track_x_m[1]), coef)
     n_l = arrays.direction.size
-    ctl = np.zeros(5, dtype=np.int64)
+    ctl = np.zeros(N_LOCAL_CTL, dtype=np.int64)
     ctl[LC_MAXIT] = LOCAL_MAX_ITERATIONS
     work = LocalTrackWork(np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 2, n_l)),
                           np.zeros((n_wheels, 2, 4)), np.zeros((n_wheels, 2)), np.zeros((n_wheels, 2, 2)), ctl,
-                          np.zeros((n_wheels, N_REL)), np.zeros((n_wheels, 2)), np.zeros(n_wheels))
+                          np.zeros((n_wheels, N_REL)), np.zeros((n_wheels, 2)), np.zeros(n_wheels),
+                          np.zeros((n_wheels, 3, n_l)))
     return arrays, work
 
 
@@ -632,6 +639,7 @@ def _reset_for_run(system: CoupledSystem) -> None:
     lw.ctl[LC_ITER] = 0
     lw.ctl[LC_NOCONV] = 0
     lw.ctl[LC_PREDICT] = 0
+    lw.ctl[LC_WHEELSET_EVALUATIONS] = 0
     lw.force[:] = 0.0
     system.fargs.derailment.event[:] = 0.0
     system.fargs.derailment.in_contact[:] = 0.0
@@ -682,6 +690,8 @@ def _run_counters(system: CoupledSystem, res, sinfo: dict, dt: float) -> dict:
     counters.update({"n_dof": system.n_dof, "n_vehicle_dof": system.n_v, "n_modes": system.n_m,
                      "n_local_track_modes_per_wheel": system.modes.n_local,
                      "local_track_contact_evaluations": float(ctl[LC_ITER]),
+                     # the inner evaluations re-evaluate only the wheelsets not yet converged
+                     "local_track_wheelset_evaluations": float(ctl[LC_WHEELSET_EVALUATIONS]),
                      "local_track_not_converged": float(ctl[LC_NOCONV]),
                      "integration_wall_time_s": res.wall_time_s})
     counters["realtime_factor"] = (counters["steps"] * dt) / max(res.wall_time_s, 1e-12)

@@ -1,6 +1,7 @@
 """The issue-16 campaign workflows run end to end with --smoke on the coupled solver, through the study
 service, and print their numbers (DESIGN.md 10: examples are tests). Each compiles the solver in its worker
-(1-2 min), hence slow. The pinned values are the smoke runs of this branch (1 car, 2 spans, dt 2e-4 s): they
+(1-2 min), hence slow. The pinned values are the smoke runs of this branch (1 car, 2 spans, dt 2e-4 s; Zhai's scheme, the
+default since 0.4.2, which moved them by up to 0.15 % from Newmark's): they
 check the plumbing (designs, seeds, stores, estimators), not the physics of the full campaigns."""
 
 import subprocess
@@ -28,15 +29,15 @@ def _run(script, tmp_path):
 def test_pem_vs_mc_real_smoke_compares_both_rules_and_splits_the_variance(tmp_path):
     v = _run("pem_vs_mc_real.py", tmp_path)
     # fixed wave: 5-point Gauss-Hermite and Gauss rules beside 6 Monte-Carlo runs
-    assert v["fixed_gh_lwrrd_mean_mm"] == pytest.approx(0.212316, rel=1e-3)
-    assert v["fixed_gauss_lwrrd_mean_mm"] == pytest.approx(0.200534, rel=1e-3)
-    assert v["fixed_mc_lwrrd_mean_mm"] == pytest.approx(0.44286, rel=1e-3)
+    assert v["fixed_gh_lwrrd_mean_mm"] == pytest.approx(0.212638, rel=1e-3)
+    assert v["fixed_gauss_lwrrd_mean_mm"] == pytest.approx(0.200771, rel=1e-3)
+    assert v["fixed_mc_lwrrd_mean_mm"] == pytest.approx(0.443246, rel=1e-3)
     # a random wave and irregularity raise the mean peak LWRRD of the same magnitudes
-    assert v["random_mc_lwrrd_mean_mm"] == pytest.approx(2.13525, rel=1e-3)
-    assert v["random_gauss_lwrrd_mean_mm"] == pytest.approx(2.4924, rel=1e-3)
+    assert v["random_mc_lwrrd_mean_mm"] == pytest.approx(2.13506, rel=1e-3)
+    assert v["random_gauss_lwrrd_mean_mm"] == pytest.approx(2.49251, rel=1e-3)
     # unbiased shares of 3 magnitudes x 2 waves x 2 irregularities (noisy: one may be negative)
-    assert v["lwrrd_first_order_share_magnitude"] == pytest.approx(0.30229, abs=1e-3)
-    assert v["lwrrd_first_order_share_wave"] == pytest.approx(0.399716, abs=1e-3)
+    assert v["lwrrd_first_order_share_magnitude"] == pytest.approx(0.30263, abs=1e-3)
+    assert v["lwrrd_first_order_share_wave"] == pytest.approx(0.399917, abs=1e-3)
     assert v["pem_vs_mc_measured_runs"] == 11
     assert v["pem_vs_mc_full_runs"] == 9 + 1000 + 9 + 9 + 1000 + 9 + 9 * 8 * 8
     for f in ("pem_vs_mc.csv", "pem_vs_mc.md", "variance_shares.csv", "pem_error.png", "variance_shares.png",

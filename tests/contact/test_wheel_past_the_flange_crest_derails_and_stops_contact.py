@@ -12,7 +12,7 @@ import pytest
 
 from tbcstudy.core.contact.states import DERAILED
 from tbcstudy.core.model.scenario import load_scenario
-from tbcstudy.core.simulate import RailModes, simulate_core
+from tbcstudy.core.simulate import OUTPUT_INTERVAL_S, RailModes, simulate_core
 
 
 def shaken(**over):
@@ -40,7 +40,8 @@ def test_wheel_past_the_flange_crest_derails_and_stops_contact(derailed):
     assert sm["derailment_d_rw_m"] >= s.indices.lwrrd_threshold_m
     # the run ended at the event: fewer steps than planned, but the output keeps the planned time axis
     assert r.counters["steps"] < s.n_steps() and r.counters["steps"] * s.solver.dt_s == pytest.approx(t_ev)
-    assert r.time.size == s.n_steps() // 5 + 1 and r.time[-1] == pytest.approx(s.duration())
+    stride = round(OUTPUT_INTERVAL_S / s.solver.dt_s)
+    assert r.time.size == s.n_steps() // stride + 1 and r.time[-1] == pytest.approx(s.duration())
     after = r.time >= t_ev
     assert after.any() and (~after).any()
     np.testing.assert_array_equal(r["derailed"], after.astype(float))

@@ -28,7 +28,7 @@ from tbcstudy.core.jit import tolerate_unloadable_cache_index
 tolerate_unloadable_cache_index()
 
 __all__ = ["WheelKinematics", "ContactOutputs", "ModelContext", "allocate_kinematics", "allocate_outputs",
-           "contact_forces", "implements", "N_WHEEL_COLS", "N_JAC_COLS"]
+           "contact_forces", "implements", "wheelset_active", "N_WHEEL_COLS", "N_JAC_COLS"]
 
 # wheel_out columns (kernel docstring) and Jacobian columns d/d(y, z, phi, psi, y', z', phi', psi', x, x')
 N_WHEEL_COLS = 12
@@ -44,6 +44,9 @@ class WheelKinematics(NamedTuple):
     rail_vel: np.ndarray    # (n_w, 2) rail rates under each wheel
     irr: np.ndarray         # (n_w, 2) irregularity under each wheel
     irr_rate: np.ndarray    # (n_w, 2) its rate along the wheel's path
+    # (n_ws,) uint8: the wheelsets to evaluate; a model leaves the outputs of the others as they are (it may also
+    # evaluate them: a caller sets a wheelset inactive only when its inputs have not changed). None: every one.
+    active: object = None
 
 
 class ContactOutputs(NamedTuple):
@@ -68,7 +71,7 @@ class ModelContext(NamedTuple):
 def allocate_kinematics(n_wheelsets: int) -> WheelKinematics:
     nw = 2 * n_wheelsets
     return WheelKinematics(np.zeros((n_wheelsets, 5)), np.zeros((n_wheelsets, 5)), np.zeros((nw, 2)),
-                           np.zeros((nw, 2)), np.zeros((nw, 2)), np.zeros((nw, 2)))
+                           np.zeros((nw, 2)), np.zeros((nw, 2)), np.zeros((nw, 2)), np.ones(n_wheelsets, np.uint8))
 
 
 def allocate_outputs(n_wheelsets: int) -> ContactOutputs:
@@ -88,6 +91,20 @@ def implements(params_class: type):
         _IMPLEMENTATIONS[params_class] = evaluate
         return evaluate
     return register
+
+
+def wheelset_active(active, k):
+    """Whether a model must evaluate wheelset k (``WheelKinematics.active``; compiled callers only)."""
+    return True if active is None else bool(active[k])
+
+
+@overload(wheelset_active, jit_options={"cache": True})
+def _wheelset_active_overload(active, k):
+    from numba.core import types
+
+    if isinstance(active, (types.NoneType, types.Omitted)):
+        return lambda active, k: True
+    return lambda active, k: active[k] != 0
 
 
 def contact_forces(params, kin, speed, out):

@@ -91,6 +91,7 @@ from tbcstudy.core.contact.interface import (
     WheelKinematics,
     allocate_outputs,
     implements,
+    wheelset_active,
 )
 from tbcstudy.core.contact.states import state_code
 
@@ -235,7 +236,8 @@ def _zone_value(prm, j, zl, zr, t, dt):
 @nb.njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "reassoc", "nsz"})
 def evaluate_contact(kin, speed, prm, out):
     """Contact forces, states and Jacobians of every wheel (layouts in the module docstring)."""
-    q, qd, rail_disp, rail_vel, irr, irr_rate = kin
+    q, qd, rail_disp, rail_vel, irr, irr_rate = kin.q, kin.qd, kin.rail_disp, kin.rail_vel, kin.irr, kin.irr_rate
+    active = kin.active
     wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws = out
     n_ws = q.shape[0]
     has_x = qd.shape[1] > 4
@@ -264,6 +266,8 @@ def evaluate_contact(kin, speed, prm, out):
     # entries, so the structural zeros are set once here.
     g = np.zeros((20, N_JAC_COLS))
     for k in range(n_ws):
+        if not wheelset_active(active, k):
+            continue
         for c in range(5):
             ws_force[k, c] = 0.0
         for r in range(5):
@@ -271,6 +275,8 @@ def evaluate_contact(kin, speed, prm, out):
                 jac_ws[k, r, c] = 0.0
 
     for k in range(n_ws):
+        if not wheelset_active(active, k):
+            continue
         y = q[k, 0]
         z = q[k, 1]
         ph = q[k, 2]

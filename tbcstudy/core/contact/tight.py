@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from tbcstudy.core.contact.geometry import ContactProfile
-from tbcstudy.core.contact.interface import N_JAC_COLS, N_WHEEL_COLS, ModelContext, implements
+from tbcstudy.core.contact.interface import N_JAC_COLS, N_WHEEL_COLS, ModelContext, implements, wheelset_active
 from tbcstudy.core.contact.kernel import (
     J_XD,
     P_A11,
@@ -69,7 +69,8 @@ def parameters(profile: ContactProfile, context: ModelContext) -> Params:
 def evaluate(params, kin, speed, out):
     """Every wheel's forces, states and Jacobians with the tight model (module docstring; the same outputs as
     ``kernel.evaluate_contact``)."""
-    q, qd, rail_disp, rail_vel, irr, irr_rate = kin
+    q, qd, rail_disp, rail_vel, irr = kin.q, kin.qd, kin.rail_disp, kin.rail_vel, kin.irr
+    active = kin.active
     wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws = out
     prm = params.prm
     n_ws = q.shape[0]
@@ -83,6 +84,8 @@ def evaluate(params, kin, speed, out):
     v = max(abs(speed), 1.0)
     has_x = qd.shape[1] > 4
     for k in range(n_ws):
+        if not wheelset_active(active, k):
+            continue
         for c in range(5):
             ws_force[k, c] = 0.0
         for a in range(5):
@@ -90,6 +93,8 @@ def evaluate(params, kin, speed, out):
                 jac_ws[k, a, b] = 0.0
     for i in range(2 * n_ws):
         k = i // 2
+        if not wheelset_active(active, k):
+            continue
         s = 1.0 if i % 2 == 0 else -1.0
         n0 = params.static_load_N[i]
         kn = params.normal_stiffness_N_per_m[i]

@@ -31,7 +31,9 @@ is affine in its rail force R: ``u_r = u0 + G R`` and ``u_r' = v0 + Gv R`` per d
 force function solves R = R_contact(q, q', u_r(R), u_r'(R)) by Newton on the 2 x 2 system per wheel (the contact
 Jacobian with respect to the rail is minus that with respect to the wheelset), starting from the last
 evaluation's R moved along its condensed Jacobian (``_predict_rail_force``) and backing off halfway where a step
-makes a wheel's mismatch worse (a creep force saturating against the light rail at low speed), and returns the wheelset
+makes a wheel's mismatch worse (a creep force saturating against the light rail at low speed); after the first
+contact evaluation only the wheelsets not yet converged are evaluated again (``WheelKinematics.active``). It
+returns the wheelset
 Jacobian with the local modes eliminated, ``J_eff = J - A (I + E^T A)^-1 E^T J``, ``A = -(J_y,z G + J_y',z' Gv)``:
 the outer Newton iteration is then exact in the local track. In ``LOCAL_STATIC`` mode (the static state at
 t = 0, a vertical-plane solve) the vertical local modes are quasi-static, ``u_r = G R`` with
@@ -117,11 +119,12 @@ class GroundMotion(NamedTuple):
 
 class LocalTrackArrays(NamedTuple):
     """The local track modes under each wheel (module docstring): shapes (n_xi, n_l) through the fastener bay
-    starting at x0, their directions (0 lateral, 1 vertical), the modelled track's extent and the Newmark
-    coefficients (11, n_l) at the run's dt (row 10: omega^2)."""
+    starting at x0, their directions (0 lateral, 1 vertical; the lateral ones first, ``n_lateral`` of them), the
+    modelled track's extent and the Newmark coefficients (11, n_l) at the run's dt (row 10: omega^2)."""
 
     shape: np.ndarray
     direction: np.ndarray
+    n_lateral: int
     x0_m: float
     bay_m: float
     x_lo_m: float
@@ -145,6 +148,7 @@ class LocalTrackWork(NamedTuple):
     rel_prev: np.ndarray
     force_prev: np.ndarray      # (n_w, 2) the last iterate that reduced the wheel's mismatch
     mis_prev: np.ndarray        # (n_w,) that mismatch (m)
+    free: np.ndarray            # (n_w, 3, n_l) the local modes' state at the end of the step at zero rail force
 
 
 class StopArrays(NamedTuple):
@@ -235,16 +239,21 @@ STATUS_DERAILED = 4
 # directory is keyed by every core source (tbcstudy.core.jit), so an edit there cannot leave stale code here
 _CACHE = CACHE
 # local track: LocalTrackWork.ctl entries (mode, inner contact evaluations, force evaluations whose inner
-# iteration hit the cap, the cap, whether rel_prev and the condensed Jacobian hold a previous evaluation), the
-# modes, and the tolerance on the rail-head displacement mismatch
-LC_MODE, LC_ITER, LC_NOCONV, LC_MAXIT, LC_PREDICT = range(5)
+# iteration hit the cap, the cap, whether rel_prev and the condensed Jacobian hold a previous evaluation, the
+# wheelsets evaluated by those inner evaluations), the modes, and the tolerance on the rail-head displacement
+# mismatch
+LC_MODE, LC_ITER, LC_NOCONV, LC_MAXIT, LC_PREDICT, LC_WHEELSET_EVALUATIONS = range(6)
+N_LOCAL_CTL = 6
 # the wheel-rail relative coordinates the contact depends on (Jacobian columns 0-7 and 9, with the rail's
 # motion taken off the wheelset's: kernel docstring, "Rail derivatives")
 N_REL = 9
 _REL_COLS = (0, 1, 2, 3, 4, 5, 6, 7, 9)
 LOCAL_STATIC, LOCAL_DYNAMIC = 0, 1
 LOCAL_MAX_ITERATIONS = 30
-LOCAL_TOL_M = 1.0e-9        # 1e-9 m of rail head: 1.5 N of Hertz force at 1.5e9 N/m, below Newton's ~4 N
+# 1e-8 m of rail head: 15 N of Hertz force at 1.5e9 N/m, 2e-4 of a static wheel load, against kN of time-step error
+# in the load peaks at the default dt (results/step_size.md); 1e-9 m needed a second contact evaluation of 93 % of
+# the wheelsets at 2.5e-4 s and moved the peaks by less than 2e-4 (issue 15)
+LOCAL_TOL_M = 1.0e-8
 LOCAL_MIN_DET = 0.1         # below this determinant of I + A the Newton step on the rail force is not taken
 
 
@@ -338,57 +347,95 @@ def _local_rows(lt, x, loc_phi, i):
 
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
-def _local_predict(loc_phi, loc_dir, loc_coef, loc_state, i, speed, static, loc_lin):
-    """The affine rail-head response of wheel i's local modes within the step: ``loc_lin[i, d]`` =
-    (u0, v0, G, Gv) with u_r = u0 + G R and u_r' = v0 + Gv R for the rail force R in direction d."""
-    for d in range(2):
-        for c in range(4):
-            loc_lin[i, d, c] = 0.0
-    for k in range(loc_dir.shape[0]):
-        d = loc_dir[k]
+def _local_free_range(loc_phi, loc_coef, loc_state, loc_free, i, k0, k1):
+    """``_local_predict`` over wheel i's local modes k0..k1-1 (one direction): their free response into
+    ``loc_free[i]`` and the sums (u0, v0, G, Gv, convective u0, convective G) of their rail-head response."""
+    su0 = 0.0
+    sv0 = 0.0
+    sg = 0.0
+    sgv = 0.0
+    cu0 = 0.0
+    cg = 0.0
+    for k in range(k0, k1):
         p = loc_phi[i, 0, k]
-        if static:
-            # the static state is a vertical-plane solve (lateral DOFs held at 0): the lateral local track is
-            # held too, so that a wheel near its flange at t = 0 cannot make the held problem ill-posed
-            if d == 1:
-                loc_lin[i, d, 2] += p * p / loc_coef[10, k]
-            continue
         a0, a1, a2, a3, a4, a5, a6, a7 = (loc_coef[0, k], loc_coef[1, k], loc_coef[2, k], loc_coef[3, k],
                                           loc_coef[4, k], loc_coef[5, k], loc_coef[6, k], loc_coef[7, k])
         cc, kinv = loc_coef[8, k], loc_coef[9, k]
         e, ed, edd = loc_state[i, 0, k], loc_state[i, 1, k], loc_state[i, 2, k]
         e0 = (a0 * e + a2 * ed + a3 * edd + cc * (a1 * e + a4 * ed + a5 * edd)) * kinv   # eta_{n+1} at R = 0
-        ed0 = ed + a6 * edd + a7 * (a0 * (e0 - e) - a2 * ed - a3 * edd)
-        loc_lin[i, d, 0] += p * e0
-        loc_lin[i, d, 2] += p * p * kinv
-        loc_lin[i, d, 1] += p * ed0
-        loc_lin[i, d, 3] += p * a7 * a0 * p * kinv
-        if d == 1:          # the vertical rate is taken along the wheel's path (``_rail_motion``)
-            loc_lin[i, d, 1] += speed * loc_phi[i, 1, k] * e0
-            loc_lin[i, d, 3] += speed * loc_phi[i, 1, k] * p * kinv
+        edd0 = a0 * (e0 - e) - a2 * ed - a3 * edd
+        ed0 = ed + a6 * edd + a7 * edd0
+        loc_free[i, 0, k] = e0
+        loc_free[i, 1, k] = ed0
+        loc_free[i, 2, k] = edd0
+        su0 += p * e0
+        sg += p * p * kinv
+        sv0 += p * ed0
+        sgv += p * a7 * a0 * p * kinv
+        cu0 += loc_phi[i, 1, k] * e0
+        cg += loc_phi[i, 1, k] * p * kinv
+    return su0, sv0, sg, sgv, cu0, cg
 
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
-def _local_trial(loc_phi, loc_dir, loc_coef, loc_state, loc_trial, i, static, fl, fv):
-    """Wheel i's local modal state at the end of the step under the rail forces (fl, fv), into loc_trial."""
-    for k in range(loc_dir.shape[0]):
-        r = fl if loc_dir[k] == 0 else fv
-        p = loc_phi[i, 0, k]
-        kinv = loc_coef[9, k]
-        if static:
-            loc_trial[i, 0, k] = p * r / loc_coef[10, k] if loc_dir[k] == 1 else 0.0
+def _local_predict(loc_phi, n_lat, loc_coef, loc_state, i, speed, static, loc_lin, loc_free):
+    """The affine rail-head response of wheel i's local modes within the step: ``loc_lin[i, d]`` =
+    (u0, v0, G, Gv) with u_r = u0 + G R and u_r' = v0 + Gv R for the rail force R in direction d; and the modes'
+    free response (their state at the end of the step at R = 0) into ``loc_free[i]``, which ``_local_trial``
+    completes with the rail force's part. The first ``n_lat`` modes are lateral, the rest vertical
+    (``LocalTrackArrays``): one loop per direction, with sums the compiler keeps in registers."""
+    nl = loc_coef.shape[1]
+    if static:
+        # the static state is a vertical-plane solve (lateral DOFs held at 0): the lateral local track is
+        # held too, so that a wheel near its flange at t = 0 cannot make the held problem ill-posed
+        for d in range(2):
+            for c in range(4):
+                loc_lin[i, d, c] = 0.0
+        g = 0.0
+        for k in range(n_lat, nl):
+            p = loc_phi[i, 0, k]
+            g += p * p / loc_coef[10, k]
+        loc_lin[i, 1, 2] = g
+        return
+    u0, v0, g, gv, _, _ = _local_free_range(loc_phi, loc_coef, loc_state, loc_free, i, 0, n_lat)
+    loc_lin[i, 0, 0] = u0
+    loc_lin[i, 0, 1] = v0
+    loc_lin[i, 0, 2] = g
+    loc_lin[i, 0, 3] = gv
+    u0, v0, g, gv, cu0, cg = _local_free_range(loc_phi, loc_coef, loc_state, loc_free, i, n_lat, nl)
+    # the vertical rate is taken along the wheel's path (``_rail_motion``)
+    loc_lin[i, 1, 0] = u0
+    loc_lin[i, 1, 1] = v0 + speed * cu0
+    loc_lin[i, 1, 2] = g
+    loc_lin[i, 1, 3] = gv + speed * cg
+
+
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
+def _local_forced_range(loc_phi, loc_coef, loc_free, loc_trial, i, k0, k1, r):
+    """loc_trial[i] of modes k0..k1-1 (one direction) under the rail force r: the free response plus the
+    forced part, linear in r."""
+    for k in range(k0, k1):
+        de = loc_phi[i, 0, k] * r * loc_coef[9, k]           # eta_{n+1} - its free value
+        dedd = loc_coef[0, k] * de
+        loc_trial[i, 0, k] = loc_free[i, 0, k] + de
+        loc_trial[i, 1, k] = loc_free[i, 1, k] + loc_coef[7, k] * dedd
+        loc_trial[i, 2, k] = loc_free[i, 2, k] + dedd
+
+
+@njit(cache=_CACHE, fastmath=True, _nrt=False)
+def _local_trial(loc_phi, n_lat, loc_coef, loc_free, loc_trial, i, static, fl, fv):
+    """Wheel i's local modal state at the end of the step under the rail forces (fl, fv), into loc_trial: in the
+    dynamic mode ``_local_predict``'s free response plus the forced part; in the static mode the vertical modes'
+    quasi-static deflection (the lateral ones held at 0)."""
+    nl = loc_coef.shape[1]
+    if static:
+        for k in range(nl):
+            loc_trial[i, 0, k] = loc_phi[i, 0, k] * fv / loc_coef[10, k] if k >= n_lat else 0.0
             loc_trial[i, 1, k] = 0.0
             loc_trial[i, 2, k] = 0.0
-            continue
-        a0, a1, a2, a3, a4, a5, a6, a7 = (loc_coef[0, k], loc_coef[1, k], loc_coef[2, k], loc_coef[3, k],
-                                          loc_coef[4, k], loc_coef[5, k], loc_coef[6, k], loc_coef[7, k])
-        cc = loc_coef[8, k]
-        e, ed, edd = loc_state[i, 0, k], loc_state[i, 1, k], loc_state[i, 2, k]
-        e1 = (p * r + a0 * e + a2 * ed + a3 * edd + cc * (a1 * e + a4 * ed + a5 * edd)) * kinv
-        edd1 = a0 * (e1 - e) - a2 * ed - a3 * edd
-        loc_trial[i, 0, k] = e1
-        loc_trial[i, 1, k] = ed + a6 * edd + a7 * edd1
-        loc_trial[i, 2, k] = edd1
+        return
+    _local_forced_range(loc_phi, loc_coef, loc_free, loc_trial, i, 0, n_lat, fl)
+    _local_forced_range(loc_phi, loc_coef, loc_free, loc_trial, i, n_lat, nl, fv)
 
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
@@ -526,8 +573,8 @@ def _rails_under_wheels(t, u, v, fa):
                 kin.rail_vel[i, c] = 0.0
         if n_l > 0 and new_rows:
             _local_rows(lt, x, lw.phi, i)
-            _local_predict(lw.phi, lt.direction, lt.coef, lw.state, i, speed, lw.ctl[LC_MODE] == LOCAL_STATIC,
-                           lw.lin)
+            _local_predict(lw.phi, lt.n_lateral, lt.coef, lw.state, i, speed, lw.ctl[LC_MODE] == LOCAL_STATIC,
+                           lw.lin, lw.free)
         _irregularity_under(fa.irregularity, x, i, r, speed, kin)
 
 
@@ -589,9 +636,18 @@ def _contact_with_local_track(fa):
     if loc_ctl[LC_PREDICT] != 0:
         _relative_coordinates(kin, loc_base, loc_lin, loc_force, rel)
         _predict_rail_force(jac_wheel, rel, lw.rel_prev, loc_force)
+    # only the wheelsets whose rail force has not converged are evaluated again (kin.active): the others' inputs
+    # do not change, so their outputs stay those of the evaluation at their converged iterate
+    active = kin.active
+    n_ws = n_w // 2
+    for k in range(n_ws):
+        active[k] = 1
     it = 0
+    status = 0
     while True:
         for i in range(n_w):
+            if active[i // 2] == 0:
+                continue
             for c in range(2):
                 kin.rail_disp[i, c] = loc_base[i, 0, c] + loc_lin[i, c, 0] + loc_lin[i, c, 2] * loc_force[i, c]
                 kin.rail_vel[i, c] = loc_base[i, 1, c] + loc_lin[i, c, 1] + loc_lin[i, c, 3] * loc_force[i, c]
@@ -599,18 +655,30 @@ def _contact_with_local_track(fa):
         it += 1
         # the outputs stay those of the evaluation at the converged iterate: test first, then update
         mis = 0.0
-        for i in range(n_w):
-            r0 = loc_force[i, 0] + wheel_gen[i, 1]
-            r1 = loc_force[i, 1] + wheel_gen[i, 2]
-            mis = max(mis, abs(r0) * loc_lin[i, 0, 2], abs(r1) * loc_lin[i, 1, 2])
-        if not np.isfinite(mis):
-            return 1
+        for k in range(n_ws):
+            if active[k] == 0:
+                continue
+            loc_ctl[LC_WHEELSET_EVALUATIONS] += 1
+            mis_k = 0.0
+            for i in range(2 * k, 2 * k + 2):
+                r0 = loc_force[i, 0] + wheel_gen[i, 1]
+                r1 = loc_force[i, 1] + wheel_gen[i, 2]
+                mis_k = max(mis_k, abs(r0) * loc_lin[i, 0, 2], abs(r1) * loc_lin[i, 1, 2])
+            if not np.isfinite(mis_k):
+                status = 1
+            if mis_k <= LOCAL_TOL_M:
+                active[k] = 0
+            mis = max(mis, mis_k)
+        if status != 0:
+            break
         if mis <= LOCAL_TOL_M:
             break
         if it >= loc_ctl[LC_MAXIT]:
             loc_ctl[LC_NOCONV] += 1
             break
         for i in range(n_w):
+            if active[i // 2] == 0:
+                continue
             r_i = max(abs(loc_force[i, 0] + wheel_gen[i, 1]) * loc_lin[i, 0, 2],
                       abs(loc_force[i, 1] + wheel_gen[i, 2]) * loc_lin[i, 1, 2])
             if it > 1 and r_i > lw.mis_prev[i]:
@@ -624,11 +692,15 @@ def _contact_with_local_track(fa):
             lw.force_prev[i, 0] = loc_force[i, 0]
             lw.force_prev[i, 1] = loc_force[i, 1]
             _local_update(jac_wheel, wheel_gen, loc_lin, loc_force, i)
+    for k in range(n_ws):
+        active[k] = 1                   # other callers evaluate every wheelset
+    if status != 0:
+        return status
     loc_ctl[LC_ITER] += it
     _relative_coordinates(kin, loc_base, loc_lin, loc_force, lw.rel_prev)     # at the iterate reached
     loc_ctl[LC_PREDICT] = 1
     for i in range(n_w):
-        _local_trial(lw.phi, lt.direction, lt.coef, lw.state, lw.trial, i, static, -wheel_gen[i, 1],
+        _local_trial(lw.phi, lt.n_lateral, lt.coef, lw.free, lw.trial, i, static, -wheel_gen[i, 1],
                      -wheel_gen[i, 2])
     _local_condense(jac_wheel, out.jac_ws, loc_lin, n_w // 2)
     return 0

@@ -161,11 +161,24 @@ class IndicesSpec(_Section):
                                           doc="the seed's reduced LWRRD threshold (Sec. 4.3: 10 mm), reported only")
 
 
+# The solver's defaults (issue 15): Zhai's explicit scheme at 2.5e-4 s agrees with implicit Newmark at 1e-4 s
+# within 3e-4 on peak LWRRD and 4e-3 on car-body acceleration over the campaigns' scenarios, at 3.2 times the speed
+# (README "Solver"; workflows/solver_acceptance.py prints the step-size study). 2.5e-4 s is below the model's own
+# contact limit (build.max_contact_dt_s, 2.79e-4 s for the ICE-3) and keeps the 2 kHz output grid (stride 2).
+DEFAULT_DT_S = 2.5e-4
+DEFAULT_SCHEME = "zhai"
+
+
 @dataclass(frozen=True)
 class SolverSpec(_Section):
-    dt_s: float = _f(1.0e-4, kind="float", lo=0.0, hi=0.01, lo_open=True)
+    dt_s: float = _f(DEFAULT_DT_S, kind="float", lo=0.0, hi=0.01, lo_open=True,
+                     doc="time step; the default is chosen by the step-size study of "
+                         "workflows/solver_acceptance.py (halving it moves peak LWRRD and car-body "
+                         "acceleration by < 0.1 %); 1e-4 s resolves the wheel-load impact peaks better")
     duration_s: Any = _f("until_train_leaves_bridge", kind="duration")
-    scheme: str = _f("newmark", kind="str", choices=("newmark", "zhai"))
+    scheme: str = _f(DEFAULT_SCHEME, kind="str", choices=("newmark", "zhai"),
+                     doc="zhai (default: explicit, one force evaluation a step; the track's local dynamics "
+                         "under the wheels stay implicit inside it) or newmark (implicit, Newton iteration)")
     tolerance: float = _f(1.0e-5, kind="float", lo=0.0, hi=1.0, lo_open=True)
     max_iterations: int = _f(20, kind="int", lo=1, hi=1000)
 
