@@ -1,8 +1,8 @@
 """The issue-16 campaign workflows run end to end with --smoke on the coupled solver, through the study
 service, and print their numbers (DESIGN.md 10: examples are tests). Each compiles the solver in its worker
-(1-2 min), hence slow. The pinned values are the smoke runs of this branch (1 car, 2 spans, dt 2e-4 s; Zhai's scheme, the
-default since 0.4.2, which moved them by up to 0.15 % from Newmark's): they
-check the plumbing (designs, seeds, stores, estimators), not the physics of the full campaigns."""
+(1-2 min), hence slow. The pinned values are the smoke runs of this branch (1 car, 2 spans, dt 2e-4 s; Zhai's
+scheme, the default since 0.4.2, which moved them by up to 0.15 % from Newmark's): they check the plumbing
+(designs, seeds, stores, estimators), not the physics of the full campaigns."""
 
 import subprocess
 import sys
