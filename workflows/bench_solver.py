@@ -2,10 +2,12 @@
 
 sec44: 4 ICE-3 cars (152 DOFs) on 3 spans of the 32 m box girder with the CRTS II track (FE model reduced to
 its modes below 80 Hz), German low-interference irregularity, Clough-Penzien earthquake 0.41/0.41/0.17 g,
-250 km/h, dt = 1e-4 s, until the last axle leaves the bridge. Prints one line each ``name: value unit``:
+250 km/h, the default step and scheme (2.5e-4 s, Zhai, since 0.4.2; 0.4.1 and earlier: 1e-4 s, Newmark), until
+the last axle leaves the bridge. Prints one line each ``name: value unit``:
 
     n_dof, n_vehicle_dof, n_modes, steps, iterations_per_step, setup_s (structure + modes + excitations),
-    compile_s (numba, first call in this process: ~0 with a warm disk cache), wall_time_s (the time loop),
+    compile_s (numba, first call in this process: ~0 with a warm disk cache), wall_time_s (the time loop, best
+    of 3 runs: this VM's timings scatter by 15 %),
     realtime_factor (simulated seconds per wall second of the time loop), peak_memory_MiB, the cost per step
     split into structure, vehicle, contact, local track, solve and the rest (``cost_*_us_per_step``), and the
     cost of the track's local dynamics under the wheels (``tbcstudy.core.structure.local_track``): contact
@@ -66,7 +68,9 @@ def cost_split(system, c: dict) -> dict[str, float]:
     parts = part_costs_us(system, u0, v0, t_mid)
     steps = max(c["steps"], 1.0)
     fe = c["force_evaluations"] / steps
-    ce = c["local_track_contact_evaluations"] / steps if c["n_local_track_modes_per_wheel"] else fe
+    # the inner iteration re-evaluates only the wheelsets not yet converged: count whole evaluations' worth
+    ce = (c["local_track_wheelset_evaluations"] / system.n_ws / steps if c["n_local_track_modes_per_wheel"]
+          else fe)
     split = {
         "cost_structure_us_per_step": parts["structure_new_rows"] + (fe - 1.0) * parts["structure_same_rows"],
         "cost_vehicle_us_per_step": fe * parts["vehicle"],
@@ -92,7 +96,7 @@ def main(argv=None) -> int:
         for name, value in startup_compile_s().items():
             print(f"{name}: {value:.2f} s")
 
-    from tbcstudy.core.model.scenario import load_scenario
+    from tbcstudy.core.model.scenario import DEFAULT_SCHEME, load_scenario
     from tbcstudy.core.simulate import build_system, rail_modes, simulate_core
 
     base = load_scenario(HERE / "configs" / "sec44.toml")
@@ -101,7 +105,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     modes = rail_modes(base)
     modes_rigid = rail_modes(base, local=False)        # the same modes without the local track: its cost
-    schemes = ("newmark", "zhai") if args.scheme == "both" else (args.scheme,)
+    schemes = ("zhai", "newmark") if args.scheme == "both" else (args.scheme,)
     for scheme in schemes:
         s = base.replace(**{"solver.scheme": scheme})
         t1 = time.perf_counter()
@@ -111,10 +115,12 @@ def main(argv=None) -> int:
         t2 = time.perf_counter()
         simulate_core(s.replace(**{"solver.duration_s": 10 * s.solver.dt_s}), system=system)
         compile_s = time.perf_counter() - t2
-        r = simulate_core(s, system=system)
+        r = min((simulate_core(s, system=system) for _ in range(3)),
+                key=lambda run: run.counters["integration_wall_time_s"])
         c = r.counters
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-        print(f"scheme: {scheme}")
+        print(f"scheme: {scheme}{' (default)' if scheme == DEFAULT_SCHEME else ''}")
+        print(f"dt_s: {s.solver.dt_s:g} s")
         print(f"status: {r.status}")
         print(f"n_dof: {c['n_dof']} 1")
         print(f"n_vehicle_dof: {c['n_vehicle_dof']} 1")
@@ -133,6 +139,8 @@ def main(argv=None) -> int:
         print(f"local_track_modes_per_wheel: {c['n_local_track_modes_per_wheel']} 1")
         print(f"contact_evaluations_per_force_evaluation: "
               f"{c['local_track_contact_evaluations'] / max(c['force_evaluations'], 1.0):.3f} 1")
+        print(f"wheelsets_evaluated_per_force_evaluation: "
+              f"{c['local_track_wheelset_evaluations'] / max(c['force_evaluations'], 1.0):.2f} 1")
         print(f"wall_time_without_local_track_s: {r0.counters['integration_wall_time_s']:.3f} s")
         print(f"track_part_us_per_step: "
               f"{1e6 * (c['integration_wall_time_s'] - r0.counters['integration_wall_time_s']) / steps:.2f} us")

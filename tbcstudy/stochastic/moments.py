@@ -65,6 +65,20 @@ class MomentSet:
         return self.raw[q]
 
 
+def _weighted_power_sums(x: np.ndarray, w: np.ndarray, order: int) -> np.ndarray:
+    """sum_i w_i x_i^q along axis 0 for q = 0 .. order, the powers by repeated multiplication: ``x**q`` calls
+    the C library's pow per element, which made the moments of a 200-run sec44 study (32 wheels x 5,600 samples)
+    take a minute."""
+    out = np.empty((order + 1,) + x.shape[1:])
+    out[0] = np.sum(w, axis=0)
+    term = w * x
+    for q in range(1, order + 1):
+        out[q] = np.sum(term, axis=0)
+        if q < order:
+            term *= x
+    return out
+
+
 def _numpy_moments(values, weights, axis: int, order: int, skipna: bool) -> MomentSet:
     v = np.moveaxis(np.asarray(values, dtype=float), axis, 0)
     n = v.shape[0]
@@ -80,8 +94,8 @@ def _numpy_moments(values, weights, axis: int, order: int, skipna: bool) -> Mome
         w = w / np.sum(w, axis=0)
         mean = np.sum(w * v, axis=0)
         dev = v - mean
-        raw = np.stack([np.sum(w * v**q, axis=0) for q in range(order + 1)])
-        central = np.stack([np.sum(w * dev**q, axis=0) for q in range(order + 1)])
+        raw = _weighted_power_sums(v, w, order)
+        central = _weighted_power_sums(dev, w, order)
     central[0] = raw[0] = np.where(np.isfinite(mean), 1.0, np.nan)
     central[1] = np.where(np.isfinite(mean), 0.0, np.nan)
     return MomentSet(raw, central)
@@ -118,9 +132,14 @@ def _xarray_moments(values, weights, dim: str, order: int, skipna: bool):
     w = w / w.sum(dim)
     mean = (w * v).sum(dim, skipna=False)
     dev = v - mean
-    raw = [xr.ones_like(mean)] + [(w * v**q).sum(dim, skipna=False) for q in range(1, order + 1)]
-    central = [xr.ones_like(mean), xr.zeros_like(mean)] + [
-        (w * dev**q).sum(dim, skipna=False) for q in range(2, order + 1)]
+    raw, central = [xr.ones_like(mean)], [xr.ones_like(mean), xr.zeros_like(mean)]
+    term_v, term_d = w * v, w * dev * dev          # powers by repeated multiplication (_weighted_power_sums)
+    for q in range(1, order + 1):
+        raw.append(term_v.sum(dim, skipna=False))
+        term_v = term_v * v
+        if q >= 2:
+            central.append(term_d.sum(dim, skipna=False))
+            term_d = term_d * dev
     coord = {"moment": np.arange(order + 1)}
     raw_da = xr.concat(raw, dim="moment", coords="minimal", compat="override").assign_coords(coord)
     cen_da = xr.concat(central, dim="moment", coords="minimal", compat="override").assign_coords(coord)
