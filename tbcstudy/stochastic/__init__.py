@@ -40,7 +40,7 @@ from .fragility import (
     fragility_bound,
     group_by_intensity,
 )
-from .moments import MomentSet, central_from_raw, moments, raw_from_central
+from .moments import MomentSet, blocked_moments, central_from_raw, moments, raw_from_central
 from .nataf import nataf_correlation, normal_to, to_normal, to_physical, to_standard
 from .pem import (
     Design,
@@ -68,7 +68,7 @@ __all__ = [
     "normal_to", "to_normal", "to_physical", "to_standard", "nataf_correlation",
     "point_estimates", "point_design", "gauss_rule", "gauss_hermite_standard", "check_support", "Design",
     "OutsideSupportError",
-    "moments", "MomentSet", "raw_from_central", "central_from_raw",
+    "moments", "blocked_moments", "MomentSet", "raw_from_central", "central_from_raw",
     "polynomial_pdf", "maxent_pdf", "PolynomialDensity", "MaxEntDensity", "hankel_condition", "quality", "recommend",
     "recommendation_reason", "RECOMMENDATIONS",
     "DensityQuality",

@@ -101,6 +101,36 @@ def _numpy_moments(values, weights, axis: int, order: int, skipna: bool) -> Mome
     return MomentSet(raw, central)
 
 
+def blocked_moments(read_block, blocks, weights, order: int = 4) -> MomentSet:
+    """``moments`` of values read block by block along the run axis: ``read_block(b)`` returns the runs of block
+    ``b`` (runs first), ``blocks`` lists the blocks and ``weights`` (n_runs,) covers all of them (normalised to
+    sum 1). Two passes (the raw sums, then the central sums about their mean), so each block is read twice
+    whatever the length of the other axes; NaN propagates as in ``moments(..., skipna=False)``."""
+    w = np.asarray(weights, dtype=float).reshape(-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = w / np.sum(w)
+    offsets = np.cumsum([0] + [b.stop - b.start for b in blocks])
+    if offsets[-1] != w.size:
+        raise ValueError(f"{w.size} weights for {offsets[-1]} runs in the blocks")
+
+    def block_weights(k, v):
+        return w[offsets[k]:offsets[k + 1]].reshape((-1,) + (1,) * (v.ndim - 1))
+
+    raw = None
+    for k, b in enumerate(blocks):
+        v = np.asarray(read_block(b), dtype=float)
+        part = _weighted_power_sums(v, block_weights(k, v), order)
+        raw = part if raw is None else raw + part
+    mean = raw[1]
+    central = np.zeros_like(raw)
+    for k, b in enumerate(blocks):
+        v = np.asarray(read_block(b), dtype=float)
+        central += _weighted_power_sums(v - mean, block_weights(k, v), order)
+    central[0] = raw[0] = np.where(np.isfinite(mean), 1.0, np.nan)
+    central[1] = np.where(np.isfinite(mean), 0.0, np.nan)
+    return MomentSet(raw, central)
+
+
 def _xarray_moments(values, weights, dim: str, order: int, skipna: bool):
     import xarray as xr
 

@@ -71,27 +71,37 @@ def response_names(ds: xr.Dataset) -> list[str]:
 BLOCK_ELEMENTS = 2**24  # values read at once (128 MB of float64): the run groups of a real study do not fit
 
 
-def _time_blocks(da: xr.DataArray):
-    """Slices of the time axis so that one block of ``da`` holds at most BLOCK_ELEMENTS values."""
-    per_step = max(1, da.size // max(1, da.sizes.get("time", 1)))
-    step = max(1, BLOCK_ELEMENTS // per_step)
-    n = da.sizes.get("time", 1)
+def _run_blocks(da: xr.DataArray):
+    """Slices of the run axis so that one block of ``da`` holds at most BLOCK_ELEMENTS values. The store chunks
+    a response by run (``store._response_template``: one chunk holds a run's whole time axis), so blocks of runs
+    read each chunk once; blocks of time steps read every chunk once per block (11 times for sec44's wheels,
+    which made the analysis of a 1,000-run store take 4 minutes)."""
+    per_run = max(1, da.size // max(1, da.sizes.get("run", 1)))
+    step = max(1, BLOCK_ELEMENTS // per_run)
+    n = da.sizes.get("run", 1)
     return [slice(i, min(i + step, n)) for i in range(0, n, step)]
 
 
 def peak(da: xr.DataArray) -> xr.DataArray:
-    """max |value| over every dim except run and time (NaN-aware), read block by block along time."""
+    """max |value| over every dim except run and time (NaN-aware), read block by block along the runs."""
     other = [d for d in da.dims if d not in ("run", "time")]
     if not other:
         return np.abs(da).load()
-    parts = [np.abs(da.isel(time=b).load()).max(other) for b in _time_blocks(da)]
-    return parts[0] if len(parts) == 1 else xr.concat(parts, dim="time")
+    parts = [np.abs(da.isel(run=b).load()).max(other) for b in _run_blocks(da)]
+    return parts[0] if len(parts) == 1 else xr.concat(parts, dim="run")
 
 
 def _moments(values: np.ndarray, w: np.ndarray, order: int):
     from tbcstudy import stochastic
 
     return stochastic.moments(values, w, order=order, axis=0)
+
+
+def _run_moments(da: xr.DataArray, w: np.ndarray, order: int):
+    """Weighted moments over the runs of the stored ``da`` (runs first), read by blocks of runs."""
+    from tbcstudy import stochastic
+
+    return stochastic.blocked_moments(lambda b: da.isel(run=b).values, _run_blocks(da), w, order)
 
 
 def _summary(groups: Mapping[str, xr.Dataset]) -> xr.Dataset:
@@ -103,12 +113,10 @@ def _summary(groups: Mapping[str, xr.Dataset]) -> xr.Dataset:
             da = ds[name]
             if ok.size == 0 or not np.issubdtype(da.dtype, np.floating):
                 continue  # flags such as contact_state have no moments
-            sel = da.isel(run=ok)
-            blocks = [_moments(sel.isel(time=b).values, w, 4) for b in _time_blocks(sel)]
-            t_axis = da.dims.index("time") - 1
+            m = _run_moments(da.isel(run=ok), w, 4)
 
-            def cat(attr, blocks=blocks, t_axis=t_axis):
-                return np.concatenate([getattr(m, attr) for m in blocks], axis=t_axis)
+            def cat(attr, m=m):
+                return getattr(m, attr)
 
             dims, attrs = da.dims[1:], da.attrs
             units = attrs.get("units", "")
@@ -157,7 +165,20 @@ DIAGNOSTICS = {  # density/ variables with a (design, point) value each: name su
 }
 
 
-def _density(groups, study, variables) -> xr.Dataset:
+def _ok_peaks(groups, variables) -> dict[tuple[str, str], xr.DataArray]:
+    """``peak`` of every thresholded variable over each group's ok runs, read once for the three analyses that
+    use it (density, reliability, fragility)."""
+    out = {}
+    for method, ds in groups.items():
+        ok, _ = _ok_runs(ds)
+        for name in variables:
+            if name in ds and ok.size:
+                out[(method, name)] = peak(ds[name].isel(run=ok))
+    return out
+
+
+def _density(groups, study, variables, peaks=None) -> xr.Dataset:
+    peaks = _ok_peaks(groups, variables) if peaks is None else peaks
     from tbcstudy import stochastic
     from tbcstudy.data.schema import inverse_units
 
@@ -171,7 +192,7 @@ def _density(groups, study, variables) -> xr.Dataset:
             ok, w = _ok_runs(ds)
             if name not in ds or ok.size < 2:
                 continue
-            q = peak(ds[name].isel(run=ok))
+            q = peaks[(method, name)]
             cols = [q.sel(time=t, method="nearest").values for t in study.outputs.density_times_s]
             cols.append(q.max("time").values)
             vals = np.column_stack(cols)
@@ -245,7 +266,8 @@ def _density(groups, study, variables) -> xr.Dataset:
     return ds
 
 
-def _reliability(groups, study, variables) -> xr.Dataset:
+def _reliability(groups, study, variables, peaks=None) -> xr.Dataset:
+    peaks = _ok_peaks(groups, variables) if peaks is None else peaks
     from tbcstudy import stochastic
 
     exceedance, first_passage = stochastic.exceedance, stochastic.first_passage
@@ -262,7 +284,7 @@ def _reliability(groups, study, variables) -> xr.Dataset:
             ok, w = _ok_runs(ds)
             if name not in ds or ok.size == 0:
                 continue
-            q = peak(ds[name].isel(run=ok)).values  # (run, time)
+            q = peaks[(method, name)].values  # (run, time)
             time = ds["time"].values
             e = exceedance(q, thr, w, method="count", axis=0)
             out["p"].append(e.probability)
@@ -322,7 +344,8 @@ def assess(im: np.ndarray, failed: np.ndarray, grid: np.ndarray) -> dict:
     return out
 
 
-def _fragility(groups, study, variables) -> xr.Dataset:
+def _fragility(groups, study, variables, peaks=None) -> xr.Dataset:
+    peaks = _ok_peaks(groups, variables) if peaks is None else peaks
     data, coords = {}, {}
     measure = getattr(study.outputs, "intensity_measure", "pga")
     ims = {m: run_intensity(ds, measure) for m, ds in groups.items()}
@@ -346,11 +369,12 @@ def _fragility(groups, study, variables) -> xr.Dataset:
             if name not in ds or ok.size == 0 or method not in ims:
                 continue
             # a lognormal fragility needs IM > 0: a run without motion while on the bridge carries no information
-            ok = ok[np.isfinite(ims[method][ok]) & (ims[method][ok] > 0.0)]
+            informative = np.isfinite(ims[method][ok]) & (ims[method][ok] > 0.0)
+            ok = ok[informative]
             if ok.size == 0:
                 continue
             im = ims[method][ok]
-            pk = peak(ds[name].isel(run=ok)).max("time").values
+            pk = peaks[(method, name)].isel(run=np.flatnonzero(informative)).max("time").values
             fits.append([assess(im, (pk > c).astype(float), grid) for c in thr])
             methods.append(method)
         if not methods:
@@ -394,7 +418,8 @@ def compute_analyses(tree: xr.DataTree, study) -> dict[str, xr.Dataset]:
     variables = [v for v in study.outputs.thresholds if all(v in g for g in groups.values())]
     from tbcstudy.data.schema import complete_attrs
 
-    out = {"summary": _summary(groups), "density": _density(groups, study, variables),
-           "reliability": _reliability(groups, study, variables),
-           "fragility": _fragility(groups, study, variables)}
+    peaks = _ok_peaks(groups, variables)
+    out = {"summary": _summary(groups), "density": _density(groups, study, variables, peaks),
+           "reliability": _reliability(groups, study, variables, peaks),
+           "fragility": _fragility(groups, study, variables, peaks)}
     return {k: complete_attrs(ds) for k, ds in out.items()}

@@ -204,13 +204,19 @@ def test_analyses_read_block_by_block_equal_the_whole_read(tmp_path, client, mon
 
     study = load_study(make_study())
     tree = run_study(study, tmp_path / "s.zarr", client=client)
-    monkeypatch.setattr(analysis, "BLOCK_ELEMENTS", 500)  # many time blocks
-    assert len(analysis._time_blocks(tree["mc"]["lwrrd"])) > 10
+    monkeypatch.setattr(analysis, "BLOCK_ELEMENTS", 500)  # one run per block
+    assert len(analysis._run_blocks(tree["mc"]["lwrrd"])) == tree["mc"].sizes["run"] > 1
     blocked = analysis.compute_analyses(st.open_store(tmp_path / "s.zarr"), study)
     for group in ("summary", "reliability", "density"):
         ref = tree[group].to_dataset()
         for name in ref.data_vars:
-            assert np.array_equal(ref[name].values, blocked[group][name].values, equal_nan=True), name
+            a, b = ref[name].values, blocked[group][name].values
+            if group == "summary" and np.issubdtype(a.dtype, np.floating):
+                # the moments' sums over the runs are added block by block: the same to rounding
+                scale = np.nanmax(np.abs(a)) if np.isfinite(a).any() else 0.0
+                np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-12 * scale, equal_nan=True, err_msg=name)
+            else:
+                assert np.array_equal(a, b, equal_nan=True), name
 
 
 def test_report_rows_follow_variable_names_not_the_store_listing_order():
