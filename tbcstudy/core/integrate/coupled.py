@@ -33,11 +33,11 @@ Jacobian with respect to the rail is minus that with respect to the wheelset), s
 evaluation's R moved along its condensed Jacobian (``_predict_rail_force``) and backing off halfway where a step
 makes a wheel's mismatch worse (a creep force saturating against the light rail at low speed); after the first
 contact evaluation only the wheelsets not yet converged are evaluated again (``WheelKinematics.active``). It
-returns the wheelset
-Jacobian with the local modes eliminated, ``J_eff = J - A (I + E^T A)^-1 E^T J``, ``A = -(J_y,z G + J_y',z' Gv)``:
-the outer Newton iteration is then exact in the local track. In ``LOCAL_STATIC`` mode (the static state at
-t = 0, a vertical-plane solve) the vertical local modes are quasi-static, ``u_r = G R`` with
-``G = sum phi^2 / omega^2``, and the lateral ones held at 0 like the lateral DOFs.
+returns the wheelset Jacobian with the local modes eliminated, ``J_eff = J - A (I + E^T A)^-1 E^T J``,
+``A = -(J_y,z G + J_y',z' Gv)``: the outer Newton iteration is then exact in the local track. In
+``LOCAL_STATIC`` mode (the static state at t = 0, a vertical-plane solve) the vertical local modes are
+quasi-static, ``u_r = G R`` with ``G = sum phi^2 / omega^2``, and the lateral ones held at 0 like the lateral
+DOFs.
 
 After every accepted step ``coupled_record`` checks for a derailment (``EVENT``): a wheel whose LWRRD reaches the
 derailment threshold or whose rail passes the flange crest latches the event, and the next force evaluation
@@ -251,8 +251,8 @@ _REL_COLS = (0, 1, 2, 3, 4, 5, 6, 7, 9)
 LOCAL_STATIC, LOCAL_DYNAMIC = 0, 1
 LOCAL_MAX_ITERATIONS = 30
 # 1e-8 m of rail head: 15 N of Hertz force at 1.5e9 N/m, 2e-4 of a static wheel load, against kN of time-step error
-# in the load peaks at the default dt (results/step_size.md); 1e-9 m needed a second contact evaluation of 93 % of
-# the wheelsets at 2.5e-4 s and moved the peaks by less than 2e-4 (issue 15)
+# in the load peaks at the default dt (results/step_size.md). Tightening it to 1e-9 m needs a second contact
+# evaluation for 93 % of the wheelsets at 2.5e-4 s and moves the peaks by less than 2e-4 (issue 15).
 LOCAL_TOL_M = 1.0e-8
 LOCAL_MIN_DET = 0.1         # below this determinant of I + A the Newton step on the rail force is not taken
 

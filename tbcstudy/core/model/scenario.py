@@ -161,10 +161,11 @@ class IndicesSpec(_Section):
                                           doc="the seed's reduced LWRRD threshold (Sec. 4.3: 10 mm), reported only")
 
 
-# The solver's defaults (issue 15): Zhai's explicit scheme at 2.5e-4 s agrees with implicit Newmark at 1e-4 s
-# within 3e-4 on peak LWRRD and 4e-3 on car-body acceleration over the campaigns' scenarios, at 3.2 times the speed
-# (README "Solver"; workflows/solver_acceptance.py prints the step-size study). 2.5e-4 s is below the model's own
-# contact limit (build.max_contact_dt_s, 2.79e-4 s for the ICE-3) and keeps the 2 kHz output grid (stride 2).
+# The solver's defaults (issue 15): Zhai's explicit scheme at 2.5e-4 s. Against implicit Newmark at 5e-5 s it
+# moves peak LWRRD by at most 8.4e-4 and the car-body acceleration by 2.2e-4 (results/step_size.md, made by
+# workflows/solver_acceptance.py; README "Solver"), and it runs 1.8 times faster than Newmark at the same step.
+# 2.5e-4 s is below the model's own contact limit (build.max_contact_dt_s, 2.79e-4 s for the ICE-3) and keeps the
+# 2 kHz output grid (stride 2).
 DEFAULT_DT_S = 2.5e-4
 DEFAULT_SCHEME = "zhai"
 
