@@ -79,6 +79,13 @@ def _weighted_power_sums(x: np.ndarray, w: np.ndarray, order: int) -> np.ndarray
     return out
 
 
+def _moment_set(raw: np.ndarray, central: np.ndarray, mean: np.ndarray) -> MomentSet:
+    """The weighted sums as a MomentSet: moments 0 and 1 set exactly (1 and 0; NaN where the mean is)."""
+    central[0] = raw[0] = np.where(np.isfinite(mean), 1.0, np.nan)
+    central[1] = np.where(np.isfinite(mean), 0.0, np.nan)
+    return MomentSet(raw, central)
+
+
 def _numpy_moments(values, weights, axis: int, order: int, skipna: bool) -> MomentSet:
     v = np.moveaxis(np.asarray(values, dtype=float), axis, 0)
     n = v.shape[0]
@@ -96,9 +103,7 @@ def _numpy_moments(values, weights, axis: int, order: int, skipna: bool) -> Mome
         dev = v - mean
         raw = _weighted_power_sums(v, w, order)
         central = _weighted_power_sums(dev, w, order)
-    central[0] = raw[0] = np.where(np.isfinite(mean), 1.0, np.nan)
-    central[1] = np.where(np.isfinite(mean), 0.0, np.nan)
-    return MomentSet(raw, central)
+    return _moment_set(raw, central, mean)
 
 
 def blocked_moments(read_block, blocks, weights, order: int = 4) -> MomentSet:
@@ -126,9 +131,7 @@ def blocked_moments(read_block, blocks, weights, order: int = 4) -> MomentSet:
     for k, b in enumerate(blocks):
         v = np.asarray(read_block(b), dtype=float)
         central += _weighted_power_sums(v - mean, block_weights(k, v), order)
-    central[0] = raw[0] = np.where(np.isfinite(mean), 1.0, np.nan)
-    central[1] = np.where(np.isfinite(mean), 0.0, np.nan)
-    return MomentSet(raw, central)
+    return _moment_set(raw, central, mean)
 
 
 def _xarray_moments(values, weights, dim: str, order: int, skipna: bool):

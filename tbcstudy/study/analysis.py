@@ -114,18 +114,13 @@ def _summary(groups: Mapping[str, xr.Dataset]) -> xr.Dataset:
             if ok.size == 0 or not np.issubdtype(da.dtype, np.floating):
                 continue  # flags such as contact_state have no moments
             m = _run_moments(da.isel(run=ok), w, 4)
-
-            def cat(attr, m=m):
-                return getattr(m, attr)
-
             dims, attrs = da.dims[1:], da.attrs
             units = attrs.get("units", "")
             label = attrs.get("long_name", name)
-            data[f"{name}_mean"] = (dims, cat("mean"), {"units": units, "long_name": f"mean of {label}"})
-            data[f"{name}_std"] = (dims, cat("std"), {"units": units,
-                                                      "long_name": f"standard deviation of {label}"})
-            data[f"{name}_skewness"] = (dims, cat("skewness"), {"units": "1", "long_name": f"skewness of {label}"})
-            data[f"{name}_kurtosis"] = (dims, cat("kurtosis"), {"units": "1",
+            data[f"{name}_mean"] = (dims, m.mean, {"units": units, "long_name": f"mean of {label}"})
+            data[f"{name}_std"] = (dims, m.std, {"units": units, "long_name": f"standard deviation of {label}"})
+            data[f"{name}_skewness"] = (dims, m.skewness, {"units": "1", "long_name": f"skewness of {label}"})
+            data[f"{name}_kurtosis"] = (dims, m.kurtosis, {"units": "1",
                                                                 "long_name": f"Pearson kurtosis of {label}"})
         coords = {k: v for k, v in ds.coords.items() if "run" not in v.dims}
         part = xr.Dataset(data, coords=coords)
