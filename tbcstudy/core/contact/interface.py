@@ -8,7 +8,12 @@ A contact model is one module (see ``tbcstudy.core.contact.registry`` for the li
 * ``CAN_DERAIL`` -- whether its wheels can leave the rail (the derailment event is watched only then);
 * a compiled ``evaluate(params, kin, speed, out)`` decorated with ``@implements(Params)``: every wheel's forces,
   states and Jacobians from the wheelsets' and rails' motion (``WheelKinematics``) into ``ContactOutputs``
-  (layouts in ``tbcstudy.core.contact.kernel``'s docstring).
+  (layouts in ``tbcstudy.core.contact.kernel``'s docstring). ``@implements(Params, runtime=False)`` declares that
+  it never allocates, so that it is called without numba's reference counting (``contact_forces``).
+
+Two inputs let a model do less, and a model may ignore both: ``WheelKinematics.active`` (the wheelsets whose
+inputs changed) and ``WheelKinematics.jacobian`` (whether the caller reads the whole Jacobian or only the rows of
+the wheel's lateral and vertical force).
 
 Compiled callers (the coupled force function) call :func:`contact_forces`; numba resolves it, by the type of
 ``params``, to the registered model's ``evaluate`` at compile time, so the caller never names a model and adding
@@ -28,7 +33,8 @@ from tbcstudy.core.jit import tolerate_unloadable_cache_index
 tolerate_unloadable_cache_index()
 
 __all__ = ["WheelKinematics", "ContactOutputs", "ModelContext", "allocate_kinematics", "allocate_outputs",
-           "contact_forces", "implements", "wheelset_active", "N_WHEEL_COLS", "N_JAC_COLS"]
+           "contact_forces", "implements", "wheelset_active", "full_jacobian", "N_WHEEL_COLS",
+           "N_JAC_COLS"]
 
 # wheel_out columns (kernel docstring) and Jacobian columns d/d(y, z, phi, psi, y', z', phi', psi', x, x')
 N_WHEEL_COLS = 12
@@ -47,6 +53,10 @@ class WheelKinematics(NamedTuple):
     # (n_ws,) uint8: the wheelsets to evaluate; a model leaves the outputs of the others as they are (it may also
     # evaluate them: a caller sets a wheelset inactive only when its inputs have not changed). None: every one.
     active: object = None
+    # (1,) uint8: 0 when the caller reads only rows 1 and 2 (Fy, Fz) of jac_wheel and not jac_ws, so a model may
+    # leave the other rows and jac_ws as they are (an explicit step, or a Newton iteration on a kept matrix, needs
+    # no more: tbcstudy.core.integrate.coupled); 1 or None: every row.
+    jacobian: object = None
 
 
 class ContactOutputs(NamedTuple):
@@ -71,7 +81,8 @@ class ModelContext(NamedTuple):
 def allocate_kinematics(n_wheelsets: int) -> WheelKinematics:
     nw = 2 * n_wheelsets
     return WheelKinematics(np.zeros((n_wheelsets, 5)), np.zeros((n_wheelsets, 5)), np.zeros((nw, 2)),
-                           np.zeros((nw, 2)), np.zeros((nw, 2)), np.zeros((nw, 2)), np.ones(n_wheelsets, np.uint8))
+                           np.zeros((nw, 2)), np.zeros((nw, 2)), np.zeros((nw, 2)), np.ones(n_wheelsets, np.uint8),
+                           np.ones(1, np.uint8))
 
 
 def allocate_outputs(n_wheelsets: int) -> ContactOutputs:
@@ -82,13 +93,16 @@ def allocate_outputs(n_wheelsets: int) -> ContactOutputs:
                           np.zeros((n_wheelsets, 5, N_JAC_COLS)))
 
 
-_IMPLEMENTATIONS: dict[type, object] = {}
+# params class -> (compiled evaluate, whether it needs numba's runtime)
+_IMPLEMENTATIONS: dict[type, tuple[object, bool]] = {}
 
 
-def implements(params_class: type):
-    """Register a compiled ``evaluate(params, kin, speed, out)`` as the implementation for ``params_class``."""
+def implements(params_class: type, *, runtime: bool = True):
+    """Register a compiled ``evaluate(params, kin, speed, out)`` as the implementation for ``params_class``;
+    ``runtime=False`` when it never allocates (it is then compiled into its callers without reference counting,
+    which costs more than a small model's arithmetic)."""
     def register(evaluate):
-        _IMPLEMENTATIONS[params_class] = evaluate
+        _IMPLEMENTATIONS[params_class] = (evaluate, runtime)
         return evaluate
     return register
 
@@ -107,20 +121,45 @@ def _wheelset_active_overload(active, k):
     return lambda active, k: active[k] != 0
 
 
+def full_jacobian(jacobian):
+    """Whether a model must write every row of the Jacobians (``WheelKinematics.jacobian``; compiled callers
+    only)."""
+    return True if jacobian is None else bool(jacobian[0])
+
+
+@overload(full_jacobian, jit_options={"cache": True})
+def _full_jacobian_overload(jacobian):
+    from numba.core import types
+
+    if isinstance(jacobian, (types.NoneType, types.Omitted)):
+        return lambda jacobian: True
+    return lambda jacobian: jacobian[0] != 0
+
+
 def contact_forces(params, kin, speed, out):
     """Every wheel's contact forces with the model ``params`` belongs to (compiled callers only)."""
     raise TypeError("contact_forces is resolved at compile time; call a model's evaluate from Python")
 
 
-# "_nrt": the coupled force function is compiled without numba's runtime (tbcstudy.core.integrate.coupled,
-# "No reference counting"); a model's evaluate may allocate, so its implementation gets the runtime back
-@overload(contact_forces, jit_options={"cache": True, "_nrt": True})
-def _contact_forces_overload(params, kin, speed, out):
-    evaluate = _IMPLEMENTATIONS.get(getattr(params, "instance_class", None))
-    if evaluate is None:
+def _implementation(params, runtime: bool):
+    evaluate, needs_runtime = _IMPLEMENTATIONS.get(getattr(params, "instance_class", None), (None, None))
+    if evaluate is None or needs_runtime != runtime:
         return None
 
     def impl(params, kin, speed, out):
         evaluate(params, kin, speed, out)
 
     return impl
+
+
+# "_nrt": the coupled force function is compiled without numba's runtime (tbcstudy.core.integrate.coupled,
+# "No reference counting"); a model's evaluate that may allocate gets the runtime back, one that never does is
+# called without it (numba tries both overloads; each accepts only its own kind of model)
+@overload(contact_forces, jit_options={"cache": True, "_nrt": False})
+def _contact_forces_without_runtime(params, kin, speed, out):
+    return _implementation(params, runtime=False)
+
+
+@overload(contact_forces, jit_options={"cache": True, "_nrt": True})
+def _contact_forces_overload(params, kin, speed, out):
+    return _implementation(params, runtime=True)

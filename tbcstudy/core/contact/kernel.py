@@ -90,6 +90,7 @@ from tbcstudy.core.contact.interface import (
     ModelContext,
     WheelKinematics,
     allocate_outputs,
+    full_jacobian,
     implements,
     wheelset_active,
 )
@@ -98,9 +99,10 @@ from tbcstudy.core.contact.states import state_code
 # parameter vector layout (entries 0-19 as in 0.2.0; the flange geometry and the per-zone blocks are appended)
 (P_R0, P_B0, P_CWR, P_LAM, P_R1, P_R2, P_SD0, P_CD0, P_STH, P_CTH, P_L1, P_L2, P_G, P_MU, P_A11, P_A22,
  P_A23, P_A33, P_VMIN, P_THR, P_LF, P_BLEND, P_CREST, P_LCLIMB, P_ZONE) = range(25)
-# per Hertz zone z (tread, root arc, flank, tip arc): prm[P_ZONE + N_ZONE_PRM z + j], j = Z_K .. Z_A33
-Z_K, Z_A11, Z_A22, Z_A23, Z_A33 = range(5)
-N_ZONE_PRM = 5
+# per Hertz zone z (tread, root arc, flank, tip arc): prm[P_ZONE + N_ZONE_PRM z + j], j = Z_K .. Z_K13
+# (Z_K13 = Z_K^(1/3): inside a zone N^(1/3) = k^(1/3) dn^(1/2), so the creep coefficients need no cube root)
+Z_K, Z_A11, Z_A22, Z_A23, Z_A33, Z_K13 = range(6)
+N_ZONE_PRM = 6
 N_PRM = P_ZONE + N_ZONE_PRM * len(HERTZ_ZONES)
 
 # wheel_out columns
@@ -150,6 +152,7 @@ def pack_parameters(profile: ContactProfile, *, lwrrd_threshold_m: float = 0.020
         k_ab = float(ae * be) * p.wheel_radius_m ** (2.0 / 3.0)
         base = P_ZONE + N_ZONE_PRM * z
         prm[base + Z_K] = g ** -1.5
+        prm[base + Z_K13] = g ** -0.5
         prm[base + Z_A11] = g_shear * k_ab * float(c11)
         prm[base + Z_A22] = g_shear * k_ab * float(c22)
         prm[base + Z_A23] = g_shear * k_ab ** 1.5 * float(c23)
@@ -160,9 +163,11 @@ def pack_parameters(profile: ContactProfile, *, lwrrd_threshold_m: float = 0.020
 
 
 class Params(NamedTuple):
-    """The detailed model's parameters: ``pack_parameters``' vector (P_* entries, then the Hertz zones)."""
+    """The detailed model's parameters: ``pack_parameters``' vector (P_* entries, then the Hertz zones), and the
+    evaluation's scratch rows (``N_WORK_ROWS``, N_JAC_COLS), overwritten by every call like the outputs."""
 
     prm: np.ndarray
+    work: np.ndarray
 
 
 CAN_DERAIL = True
@@ -170,7 +175,8 @@ CAN_DERAIL = True
 
 def parameters(profile: ContactProfile, context: ModelContext) -> Params:
     """The plug-in's parameter object (interface docstring)."""
-    return Params(pack_parameters(profile, lwrrd_threshold_m=context.lwrrd_threshold_m))
+    return Params(pack_parameters(profile, lwrrd_threshold_m=context.lwrrd_threshold_m),
+                  np.zeros((N_WORK_ROWS, N_JAC_COLS)))
 
 
 @nb.njit(cache=True, inline="always")
@@ -231,13 +237,24 @@ def _zone_value(prm, j, zl, zr, t, dt):
 # rows of the per-call gradient work array (each row: d/d(y, z, phi, psi, y', z', phi', psi', x, x'))
 (_GDL, _GN, _GB, _GSX, _GSY, _GSZ, _GFX, _GFY, _GMZ, _GF, _GUQ, _GZQ, _GH, _GHU) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
                                                                                    10, 11, 12, 16)
+N_WORK_ROWS = 20
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "reassoc", "nsz"})
+@nb.njit(cache=True)
 def evaluate_contact(kin, speed, prm, out):
     """Contact forces, states and Jacobians of every wheel (layouts in the module docstring)."""
+    evaluate_contact_into(kin, speed, prm, out, np.zeros((N_WORK_ROWS, N_JAC_COLS)))
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "reassoc", "nsz"}, _nrt=False)
+def evaluate_contact_into(kin, speed, prm, out, g):
+    """``evaluate_contact`` with its work rows ``g`` (N_WORK_ROWS, N_JAC_COLS) supplied: it allocates nothing, so
+    the solver calls it without numba's reference counting (interface, ``implements``). Where the caller reads
+    only the rows (Fy, Fz) of the wheel Jacobian (``WheelKinematics.jacobian``), the other rows and jac_ws are
+    left as they were."""
     q, qd, rail_disp, rail_vel, irr, irr_rate = kin.q, kin.qd, kin.rail_disp, kin.rail_vel, kin.irr, kin.irr_rate
     active = kin.active
+    full = full_jacobian(kin.jacobian)
     wheel_out, wheel_gen, ws_force, rail_force, state, jac_wheel, jac_ws = out
     n_ws = q.shape[0]
     has_x = qd.shape[1] > 4
@@ -261,18 +278,21 @@ def evaluate_contact(kin, speed, prm, out):
     lclimb = prm[P_LCLIMB]
     v = speed
     veff = max(abs(v), prm[P_VMIN])
-    # one work allocation per call: rows 0-9 gradients, 10 grad u, 11 grad dZ, 12-15 the Hessian of dZ without
-    # its h'' term, 16-19 the Hessian of u (columns 0-3 only in rows 10-19). Every wheel writes the same
-    # entries, so the structural zeros are set once here.
-    g = np.zeros((20, N_JAC_COLS))
+    # the work rows: 0-9 gradients, 10 grad u, 11 grad dZ, 12-15 the Hessian of dZ without its h'' term, 16-19
+    # the Hessian of u (columns 0-3 only in rows 10-19). Every wheel writes the same entries, so the structural
+    # zeros are set once here.
+    for r in range(g.shape[0]):
+        for c in range(g.shape[1]):
+            g[r, c] = 0.0
     for k in range(n_ws):
         if not wheelset_active(active, k):
             continue
         for c in range(5):
             ws_force[k, c] = 0.0
-        for r in range(5):
-            for c in range(N_JAC_COLS):
-                jac_ws[k, r, c] = 0.0
+        if full:
+            for r in range(5):
+                for c in range(N_JAC_COLS):
+                    jac_ws[k, r, c] = 0.0
 
     for k in range(n_ws):
         if not wheelset_active(active, k):
@@ -349,6 +369,7 @@ def evaluate_contact(kin, speed, prm, out):
                 gnu = khp * dn * sq + 1.5 * kh * sq * dZ * cz1
                 gnz = 1.5 * kh * sq * cz
             else:
+                sq = 0.0
                 nn = 0.0
                 vz = gnu = gnz = 0.0
             sind = h1 * cz
@@ -369,9 +390,12 @@ def evaluate_contact(kin, speed, prm, out):
             qn1 = -vz * dzq[1]
             qn2 = -vz * dzq[2]
             qn3 = -vz * dzq[3]
-            for b in range(N_JAC_COLS):
-                jac_wheel[i, 0, b] = 0.0                  # the knife-edge normal force has no x component
-            for a in range(4):
+            # rows (Fy, Fz), and with the full Jacobian (Fx, M_roll, M_yaw) too
+            a_end = 4 if full else 2
+            if full:
+                for b in range(N_JAC_COLS):
+                    jac_wheel[i, 0, b] = 0.0              # the knife-edge normal force has no x component
+            for a in range(a_end):
                 for b in range(4):
                     jac_wheel[i, a + 1, b] = -(cz * dzq[a] * (gnu * uq[b] + gnz * dzq[b])
                                                + nn * cz1 * dzq[a] * uq[b]
@@ -418,7 +442,8 @@ def evaluate_contact(kin, speed, prm, out):
                 l22 = a22p / a22
                 l23 = a23p / a23
                 l33 = a33p / a33
-                n13 = np.cbrt(nn)
+                # N^(1/3): inside a zone k^(1/3) dn^(1/2) (Hertz, N = k dn^(3/2)); in a blend band k is blended
+                n13 = prm[P_ZONE + N_ZONE_PRM * zl + Z_K13] * sq if zl == zr else np.cbrt(nn)
                 n23 = n13 * n13
                 f11 = a11 * n23
                 f22 = a22 * n23
@@ -447,8 +472,9 @@ def evaluate_contact(kin, speed, prm, out):
                            - f23 * ((gn + l23 * gu) * xis + gxs))
                     g[_GFX, a] = gfx
                     g[_GFY, a] = gfy
-                    g[_GMZ, a] = (f23 * ((gn + l23 * gu) * xiy + gxy)
-                                  - f33 * ((4.0 / 3.0 * gn + l33 * gu) * xis + gxs))
+                    if full:
+                        g[_GMZ, a] = (f23 * ((gn + l23 * gu) * xiy + gxy)
+                                      - f33 * ((4.0 / 3.0 * gn + l33 * gu) * xis + gxs))
                     g[_GF, a] = (fx * gfx + fy * gfy) * iff
                 # Shen-Hedrick-Elkins (eq. 22-25): eps(x), x = F / (mu N); d eps = ce_f dF + ce_n dN
                 mun = mu * nn
@@ -475,21 +501,23 @@ def evaluate_contact(kin, speed, prm, out):
                 # pass 2: saturated forces, their global components and generalised forces
                 for a in range(N_JAC_COLS):
                     ge = ce_f * g[_GF, a] + ce_n * g[_GN, a]
-                    gfx = eps * g[_GFX, a] + fx * ge
                     gfy = eps * g[_GFY, a] + fy * ge
-                    gmz = eps * g[_GMZ, a] + mz * ge
                     gcy = gfy * cb - fyp * sb * g[_GB, a]
                     gcz = gfy * sb + fyp * cb * g[_GB, a]
-                    gmp = gmz * cb - mzp * sb * g[_GB, a]
-                    jac_wheel[i, 0, a] += gfx
                     jac_wheel[i, 1, a] += gcy
                     jac_wheel[i, 2, a] += gcz
-                    jac_wheel[i, 3, a] += -dz * gcy + dy * gcz
-                    jac_wheel[i, 4, a] += -dy * gfx + gmp
-                # the lever arms dy, dz depend on y, z
-                jac_wheel[i, 3, 1] += cy
-                jac_wheel[i, 3, 0] -= cz_
-                jac_wheel[i, 4, 0] += cx
+                    if full:
+                        gfx = eps * g[_GFX, a] + fx * ge
+                        gmz = eps * g[_GMZ, a] + mz * ge
+                        gmp = gmz * cb - mzp * sb * g[_GB, a]
+                        jac_wheel[i, 0, a] += gfx
+                        jac_wheel[i, 3, a] += -dz * gcy + dy * gcz
+                        jac_wheel[i, 4, a] += -dy * gfx + gmp
+                if full:
+                    # the lever arms dy, dz depend on y, z
+                    jac_wheel[i, 3, 1] += cy
+                    jac_wheel[i, 3, 0] -= cz_
+                    jac_wheel[i, 4, 0] += cx
 
             fy_tot = qn0 + cy
             fz_tot = qn1 + cz_
@@ -503,9 +531,10 @@ def evaluate_contact(kin, speed, prm, out):
             rail_force[i, 2] = -fz_tot
             for c5 in range(5):
                 ws_force[k, c5] += wheel_gen[i, c5]
-            for a in range(5):
-                for b in range(N_JAC_COLS):
-                    jac_ws[k, a, b] += jac_wheel[i, a, b]
+            if full:
+                for a in range(5):
+                    for b in range(N_JAC_COLS):
+                        jac_ws[k, a, b] += jac_wheel[i, a, b]
 
             lw = d_rw if d_rw > 0.0 else 0.0
             wheel_out[i, W_N] = nn
@@ -538,11 +567,11 @@ def contact_forces(q, qd, rail_disp, rail_vel, irr, irr_rate, speed, profile_or_
     return out
 
 
-@implements(Params)
-@nb.njit(cache=True)
+@implements(Params, runtime=False)
+@nb.njit(cache=True, _nrt=False)
 def evaluate(params, kin, speed, out):
     """The plug-in entry (interface docstring)."""
-    evaluate_contact(kin, speed, params.prm, out)
+    evaluate_contact_into(kin, speed, params.prm, out, params.work)
 
 
 def scenario_contact_parameters(scenario) -> tuple[ContactProfile, np.ndarray]:

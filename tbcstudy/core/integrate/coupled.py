@@ -474,9 +474,10 @@ def _local_row(jac_wheel, loc_lin, i, r):
 
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
-def _local_condense(jac_wheel, jac_ws, loc_lin, n_ws):
+def _local_condense(jac_wheel, jac_ws, loc_lin, n_ws, full):
     """Replace each wheel's Jacobian by the one with its local modes eliminated (module docstring) and rebuild
-    the wheelset sums."""
+    the wheelset sums; without ``full`` only the rows (Fy, Fz) the rail-force predictor reads (they depend on no
+    other row), as the contact model made them (``WheelKinematics.jacobian``)."""
     for i in range(2 * n_ws):
         m00, m01, m10, m11, det = _local_matrix(jac_wheel, loc_lin, i)
         if det < LOCAL_MIN_DET:
@@ -492,11 +493,14 @@ def _local_condense(jac_wheel, jac_ws, loc_lin, n_ws):
             z = jac_wheel[i, 2, b]
             s0 = (m11 * y - m01 * z) / det
             s1 = (-m10 * y + m00 * z) / det
-            jac_wheel[i, 0, b] -= a00 * s0 + a01 * s1
             jac_wheel[i, 1, b] -= a10 * s0 + a11 * s1
             jac_wheel[i, 2, b] -= a20 * s0 + a21 * s1
-            jac_wheel[i, 3, b] -= a30 * s0 + a31 * s1
-            jac_wheel[i, 4, b] -= a40 * s0 + a41 * s1
+            if full:
+                jac_wheel[i, 0, b] -= a00 * s0 + a01 * s1
+                jac_wheel[i, 3, b] -= a30 * s0 + a31 * s1
+                jac_wheel[i, 4, b] -= a40 * s0 + a41 * s1
+    if not full:
+        return
     for k in range(n_ws):
         for r in range(5):
             for b in range(jac_wheel.shape[2]):
@@ -702,7 +706,7 @@ def _contact_with_local_track(fa):
     for i in range(n_w):
         _local_trial(lw.phi, lt.n_lateral, lt.coef, lw.free, lw.trial, i, static, -wheel_gen[i, 1],
                      -wheel_gen[i, 2])
-    _local_condense(jac_wheel, out.jac_ws, loc_lin, n_w // 2)
+    _local_condense(jac_wheel, out.jac_ws, loc_lin, n_w // 2, kin.jacobian[0] != 0)
     return 0
 
 
@@ -743,9 +747,16 @@ def coupled_force(t, u, v, f, Ju, Jv, want_jac, fa):
         f[i] = tr.f_const[i] - infl[i, 0] * ag_now[0] - infl[i, 1] * ag_now[1] - infl[i, 2] * ag_now[2]
     _wheelset_kinematics(u, v, tr.wheelset_dofs, fa.kin)
     _rails_under_wheels(t, u, v, fa)
+    # the contact's whole Jacobian only when the caller wants one: otherwise only the rows (Fy, Fz) that the
+    # local track's iteration and the rail-force predictor read (WheelKinematics.jacobian)
+    fa.kin.jacobian[0] = 1 if want_jac else 0
     if fa.local.direction.shape[0] == 0:
         contact_forces(fa.contact, fa.kin, tr.speed_m_per_s, out)
-    elif _contact_with_local_track(fa) != 0:
+        status = 0
+    else:
+        status = _contact_with_local_track(fa)
+    fa.kin.jacobian[0] = 1              # other callers read every row
+    if status != 0:
         return 1
     # forces on the wheelsets: wheel_gen columns (Fx, Fy, Fz, Mroll, Myaw) = DOF order (x, y, z, roll, yaw)
     ws_dofs = tr.wheelset_dofs
