@@ -315,10 +315,10 @@ def _local_arrays(modes: RailModes, n_wheels: int, dt: float) -> tuple[LocalTrac
     n_l = arrays.direction.size
     ctl = np.zeros(N_LOCAL_CTL, dtype=np.int64)
     ctl[LC_MAXIT] = LOCAL_MAX_ITERATIONS
-    work = LocalTrackWork(np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 3, n_l)), np.zeros((n_wheels, 2, n_l)),
+    work = LocalTrackWork(np.zeros((3, n_l, n_wheels)), np.zeros((3, n_l, n_wheels)), np.zeros((2, n_l, n_wheels)),
                           np.zeros((n_wheels, 2, 4)), np.zeros((n_wheels, 2)), np.zeros((n_wheels, 2, 2)), ctl,
                           np.zeros((n_wheels, N_REL)), np.zeros((n_wheels, 2)), np.zeros(n_wheels),
-                          np.zeros((n_wheels, 3, n_l)))
+                          np.zeros((3, n_l, n_wheels)), np.zeros((6, n_wheels)))
     return arrays, work
 
 

@@ -133,10 +133,11 @@ class LocalTrackArrays(NamedTuple):
 
 
 class LocalTrackWork(NamedTuple):
-    """Committed and trial local states (n_w, 3, n_l), shapes under each wheel (n_w, 2, n_l), the affine rail-head
-    response (n_w, 2, 4), the rail-force iterate (n_w, 2), the modal rail motion (n_w, 2, 2), the control
-    integers ``ctl`` (LC_*) and the wheel-rail relative coordinates of the last evaluation (n_w, N_REL) the
-    rail-force predictor starts from (``_predict_rail_force``)."""
+    """Committed and trial local states (3, n_l, n_w), shapes under each wheel (2, n_l, n_w) (the wheel last: the
+    per-mode loops run over the wheels), the affine rail-head response (n_w, 2, 4), the rail-force iterate
+    (n_w, 2), the modal rail motion (n_w, 2, 2), the control integers ``ctl`` (LC_*) and the wheel-rail relative
+    coordinates of the last evaluation (n_w, N_REL) the rail-force predictor starts from
+    (``_predict_rail_force``)."""
 
     state: np.ndarray
     trial: np.ndarray
@@ -148,7 +149,8 @@ class LocalTrackWork(NamedTuple):
     rel_prev: np.ndarray
     force_prev: np.ndarray      # (n_w, 2) the last iterate that reduced the wheel's mismatch
     mis_prev: np.ndarray        # (n_w,) that mismatch (m)
-    free: np.ndarray            # (n_w, 3, n_l) the local modes' state at the end of the step at zero rail force
+    free: np.ndarray            # (3, n_l, n_w) the local modes' state at the end of the step at zero rail force
+    sums: np.ndarray            # (6, n_w) the predictor's sums over one direction's modes (_local_free_range)
 
 
 class StopArrays(NamedTuple):
@@ -281,12 +283,14 @@ def _interp_rows(table, j, w, r, dx, out, i):
                 out[i, c, m] = 0.0
         return
     idx = 1.0 / dx
+    # one loop per output row: with the three rows in one loop the compiler did not vectorise it (measured:
+    # 1.3 against 0.8 ns per wheel and mode)
     for m in range(nm):
         out[i, 0, m] = (1.0 - w) * table[j, r, 0, m] + w * table[j + 1, r, 0, m]
-        a = table[j, r, 1, m]
-        b = table[j + 1, r, 1, m]
-        out[i, 1, m] = (1.0 - w) * a + w * b
-        out[i, 2, m] = (b - a) * idx
+    for m in range(nm):
+        out[i, 1, m] = (1.0 - w) * table[j, r, 1, m] + w * table[j + 1, r, 1, m]
+    for m in range(nm):
+        out[i, 2, m] = (table[j + 1, r, 1, m] - table[j, r, 1, m]) * idx
 
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
@@ -321,15 +325,15 @@ def _scatter_row(phirow, i, fl, fv, f, off):
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
 def _local_rows(lt, x, loc_phi, i):
-    """Local track mode shapes under wheel i at x: ``loc_phi[i, 0]`` = phi_k(xi), ``loc_phi[i, 1]`` = d phi_k/dx
-    (linear in the bay coordinate xi = (x - x0)/bay mod 1; zero off the modelled track [x_lo, x_hi], where the
-    rails are on rigid ground)."""
+    """Local track mode shapes under wheel i at x: ``loc_phi[0, k, i]`` = phi_k(xi), ``loc_phi[1, k, i]`` =
+    d phi_k/dx (linear in the bay coordinate xi = (x - x0)/bay mod 1; zero off the modelled track [x_lo, x_hi],
+    where the rails are on rigid ground)."""
     loc_shape = lt.shape
     nl = loc_shape.shape[1]
     if x < lt.x_lo_m or x > lt.x_hi_m:
         for k in range(nl):
-            loc_phi[i, 0, k] = 0.0
-            loc_phi[i, 1, k] = 0.0
+            loc_phi[0, k, i] = 0.0
+            loc_phi[1, k, i] = 0.0
         return
     s = (x - lt.x0_m) / lt.bay_m
     nxi = loc_shape.shape[0]
@@ -342,100 +346,103 @@ def _local_rows(lt, x, loc_phi, i):
     for k in range(nl):
         a = loc_shape[j, k]
         b = loc_shape[j + 1, k]
-        loc_phi[i, 0, k] = (1.0 - w) * a + w * b
-        loc_phi[i, 1, k] = (b - a) * inv
+        loc_phi[0, k, i] = (1.0 - w) * a + w * b
+        loc_phi[1, k, i] = (b - a) * inv
 
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
-def _local_free_range(loc_phi, loc_coef, loc_state, loc_free, i, k0, k1):
-    """``_local_predict`` over wheel i's local modes k0..k1-1 (one direction): their free response into
-    ``loc_free[i]`` and the sums (u0, v0, G, Gv, convective u0, convective G) of their rail-head response."""
-    su0 = 0.0
-    sv0 = 0.0
-    sg = 0.0
-    sgv = 0.0
-    cu0 = 0.0
-    cg = 0.0
+def _local_free_range(loc_phi, loc_coef, loc_state, loc_free, sums, k0, k1, convective):
+    """``_local_predict`` over the local modes k0..k1-1 (one direction) of every wheel: their free response into
+    ``loc_free`` and the sums over them of the rail-head response into ``sums`` (6, n_w): u0, v0, G, Gv and,
+    with ``convective``, the convective u0 and G. The wheels are the inner loop (the arrays' last index), so
+    that the compiler vectorises it; each wheel's sums still run over k in order."""
+    n_w = loc_phi.shape[2]
+    for c in range(6):
+        for i in range(n_w):
+            sums[c, i] = 0.0
     for k in range(k0, k1):
-        p = loc_phi[i, 0, k]
         a0, a1, a2, a3, a4, a5, a6, a7 = (loc_coef[0, k], loc_coef[1, k], loc_coef[2, k], loc_coef[3, k],
                                           loc_coef[4, k], loc_coef[5, k], loc_coef[6, k], loc_coef[7, k])
         cc, kinv = loc_coef[8, k], loc_coef[9, k]
-        e, ed, edd = loc_state[i, 0, k], loc_state[i, 1, k], loc_state[i, 2, k]
-        e0 = (a0 * e + a2 * ed + a3 * edd + cc * (a1 * e + a4 * ed + a5 * edd)) * kinv   # eta_{n+1} at R = 0
-        edd0 = a0 * (e0 - e) - a2 * ed - a3 * edd
-        ed0 = ed + a6 * edd + a7 * edd0
-        loc_free[i, 0, k] = e0
-        loc_free[i, 1, k] = ed0
-        loc_free[i, 2, k] = edd0
-        su0 += p * e0
-        sg += p * p * kinv
-        sv0 += p * ed0
-        sgv += p * a7 * a0 * p * kinv
-        cu0 += loc_phi[i, 1, k] * e0
-        cg += loc_phi[i, 1, k] * p * kinv
-    return su0, sv0, sg, sgv, cu0, cg
+        for i in range(n_w):
+            p = loc_phi[0, k, i]
+            e, ed, edd = loc_state[0, k, i], loc_state[1, k, i], loc_state[2, k, i]
+            e0 = (a0 * e + a2 * ed + a3 * edd + cc * (a1 * e + a4 * ed + a5 * edd)) * kinv   # eta_{n+1} at R = 0
+            edd0 = a0 * (e0 - e) - a2 * ed - a3 * edd
+            ed0 = ed + a6 * edd + a7 * edd0
+            loc_free[0, k, i] = e0
+            loc_free[1, k, i] = ed0
+            loc_free[2, k, i] = edd0
+            sums[0, i] += p * e0
+            sums[1, i] += p * ed0
+            sums[2, i] += p * p * kinv
+            sums[3, i] += p * a7 * a0 * p * kinv
+        if convective:
+            for i in range(n_w):
+                p = loc_phi[0, k, i]
+                sums[4, i] += loc_phi[1, k, i] * loc_free[0, k, i]
+                sums[5, i] += loc_phi[1, k, i] * p * kinv
 
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
-def _local_predict(loc_phi, n_lat, loc_coef, loc_state, i, speed, static, loc_lin, loc_free):
-    """The affine rail-head response of wheel i's local modes within the step: ``loc_lin[i, d]`` =
+def _local_predict(loc_phi, n_lat, loc_coef, loc_state, speed, static, loc_lin, loc_free, sums):
+    """The affine rail-head response of every wheel's local modes within the step: ``loc_lin[i, d]`` =
     (u0, v0, G, Gv) with u_r = u0 + G R and u_r' = v0 + Gv R for the rail force R in direction d; and the modes'
-    free response (their state at the end of the step at R = 0) into ``loc_free[i]``, which ``_local_trial``
+    free response (their state at the end of the step at R = 0) into ``loc_free``, which ``_local_trial``
     completes with the rail force's part. The first ``n_lat`` modes are lateral, the rest vertical
-    (``LocalTrackArrays``): one loop per direction, with sums the compiler keeps in registers."""
+    (``LocalTrackArrays``)."""
     nl = loc_coef.shape[1]
+    n_w = loc_phi.shape[2]
     if static:
         # the static state is a vertical-plane solve (lateral DOFs held at 0): the lateral local track is
         # held too, so that a wheel near its flange at t = 0 cannot make the held problem ill-posed
-        for d in range(2):
-            for c in range(4):
-                loc_lin[i, d, c] = 0.0
-        g = 0.0
-        for k in range(n_lat, nl):
-            p = loc_phi[i, 0, k]
-            g += p * p / loc_coef[10, k]
-        loc_lin[i, 1, 2] = g
+        for i in range(n_w):
+            for d in range(2):
+                for c in range(4):
+                    loc_lin[i, d, c] = 0.0
+            g = 0.0
+            for k in range(n_lat, nl):
+                p = loc_phi[0, k, i]
+                g += p * p / loc_coef[10, k]
+            loc_lin[i, 1, 2] = g
         return
-    u0, v0, g, gv, _, _ = _local_free_range(loc_phi, loc_coef, loc_state, loc_free, i, 0, n_lat)
-    loc_lin[i, 0, 0] = u0
-    loc_lin[i, 0, 1] = v0
-    loc_lin[i, 0, 2] = g
-    loc_lin[i, 0, 3] = gv
-    u0, v0, g, gv, cu0, cg = _local_free_range(loc_phi, loc_coef, loc_state, loc_free, i, n_lat, nl)
+    _local_free_range(loc_phi, loc_coef, loc_state, loc_free, sums, 0, n_lat, False)
+    for i in range(n_w):
+        for c in range(4):
+            loc_lin[i, 0, c] = sums[c, i]
+    _local_free_range(loc_phi, loc_coef, loc_state, loc_free, sums, n_lat, nl, True)
     # the vertical rate is taken along the wheel's path (``_rail_motion``)
-    loc_lin[i, 1, 0] = u0
-    loc_lin[i, 1, 1] = v0 + speed * cu0
-    loc_lin[i, 1, 2] = g
-    loc_lin[i, 1, 3] = gv + speed * cg
+    for i in range(n_w):
+        loc_lin[i, 1, 0] = sums[0, i]
+        loc_lin[i, 1, 1] = sums[1, i] + speed * sums[4, i]
+        loc_lin[i, 1, 2] = sums[2, i]
+        loc_lin[i, 1, 3] = sums[3, i] + speed * sums[5, i]
 
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
-def _local_forced_range(loc_phi, loc_coef, loc_free, loc_trial, i, k0, k1, r):
-    """loc_trial[i] of modes k0..k1-1 (one direction) under the rail force r: the free response plus the
-    forced part, linear in r."""
-    for k in range(k0, k1):
-        de = loc_phi[i, 0, k] * r * loc_coef[9, k]           # eta_{n+1} - its free value
-        dedd = loc_coef[0, k] * de
-        loc_trial[i, 0, k] = loc_free[i, 0, k] + de
-        loc_trial[i, 1, k] = loc_free[i, 1, k] + loc_coef[7, k] * dedd
-        loc_trial[i, 2, k] = loc_free[i, 2, k] + dedd
-
-
-@njit(cache=_CACHE, fastmath=True, _nrt=False)
-def _local_trial(loc_phi, n_lat, loc_coef, loc_free, loc_trial, i, static, fl, fv):
-    """Wheel i's local modal state at the end of the step under the rail forces (fl, fv), into loc_trial: in the
-    dynamic mode ``_local_predict``'s free response plus the forced part; in the static mode the vertical modes'
-    quasi-static deflection (the lateral ones held at 0)."""
+def _local_trial(loc_phi, n_lat, loc_coef, loc_free, loc_trial, static, wheel_gen):
+    """Every wheel's local modal state at the end of the step under its rail forces (minus ``wheel_gen``'s
+    columns Fy, Fz), into loc_trial: in the dynamic mode ``_local_predict``'s free response plus the forced part,
+    linear in the force; in the static mode the vertical modes' quasi-static deflection (the lateral ones held
+    at 0)."""
     nl = loc_coef.shape[1]
+    n_w = loc_phi.shape[2]
     if static:
         for k in range(nl):
-            loc_trial[i, 0, k] = loc_phi[i, 0, k] * fv / loc_coef[10, k] if k >= n_lat else 0.0
-            loc_trial[i, 1, k] = 0.0
-            loc_trial[i, 2, k] = 0.0
+            for i in range(n_w):
+                loc_trial[0, k, i] = loc_phi[0, k, i] * -wheel_gen[i, 2] / loc_coef[10, k] if k >= n_lat else 0.0
+                loc_trial[1, k, i] = 0.0
+                loc_trial[2, k, i] = 0.0
         return
-    _local_forced_range(loc_phi, loc_coef, loc_free, loc_trial, i, 0, n_lat, fl)
-    _local_forced_range(loc_phi, loc_coef, loc_free, loc_trial, i, n_lat, nl, fv)
+    for k in range(nl):
+        col = 1 if k < n_lat else 2          # the lateral modes take the rail's lateral force, the others Fz
+        kinv, a0, a7 = loc_coef[9, k], loc_coef[0, k], loc_coef[7, k]
+        for i in range(n_w):
+            de = loc_phi[0, k, i] * -wheel_gen[i, col] * kinv       # eta_{n+1} - its free value
+            dedd = a0 * de
+            loc_trial[0, k, i] = loc_free[0, k, i] + de
+            loc_trial[1, k, i] = loc_free[1, k, i] + a7 * dedd
+            loc_trial[2, k, i] = loc_free[2, k, i] + dedd
 
 
 @njit(cache=_CACHE, fastmath=True, _nrt=False)
@@ -577,9 +584,10 @@ def _rails_under_wheels(t, u, v, fa):
                 kin.rail_vel[i, c] = 0.0
         if n_l > 0 and new_rows:
             _local_rows(lt, x, lw.phi, i)
-            _local_predict(lw.phi, lt.n_lateral, lt.coef, lw.state, i, speed, lw.ctl[LC_MODE] == LOCAL_STATIC,
-                           lw.lin, lw.free)
         _irregularity_under(fa.irregularity, x, i, r, speed, kin)
+    if n_l > 0 and new_rows:
+        _local_predict(lw.phi, lt.n_lateral, lt.coef, lw.state, speed, lw.ctl[LC_MODE] == LOCAL_STATIC, lw.lin,
+                       lw.free, lw.sums)
 
 
 @njit(cache=_CACHE, _nrt=False)
@@ -703,9 +711,7 @@ def _contact_with_local_track(fa):
     loc_ctl[LC_ITER] += it
     _relative_coordinates(kin, loc_base, loc_lin, loc_force, lw.rel_prev)     # at the iterate reached
     loc_ctl[LC_PREDICT] = 1
-    for i in range(n_w):
-        _local_trial(lw.phi, lt.n_lateral, lt.coef, lw.free, lw.trial, i, static, -wheel_gen[i, 1],
-                     -wheel_gen[i, 2])
+    _local_trial(lw.phi, lt.n_lateral, lt.coef, lw.free, lw.trial, static, wheel_gen)
     _local_condense(jac_wheel, out.jac_ws, loc_lin, n_w // 2, kin.jacobian[0] != 0)
     return 0
 
