@@ -253,6 +253,39 @@ def block_lu_solve(LU, piv, b, x, bs):
 
 
 @njit(cache=True, _nrt=False)
+def _explicit_acceleration(lin, u, v, f, a, a_prev):
+    """a_prev = a, then a = (f - C v - K u) / m: ``csr_matvec`` of C and K in one pass over the rows, each sum
+    in the same order as there."""
+    C_indptr, C_indices, C_data = lin.C_indptr, lin.C_indices, lin.C_data
+    K_indptr, K_indices, K_data = lin.K_indptr, lin.K_indices, lin.K_data
+    for i in range(u.shape[0]):
+        cv = 0.0
+        for p in range(C_indptr[i], C_indptr[i + 1]):
+            cv += C_data[p] * v[C_indices[p]]
+        ku = 0.0
+        for p in range(K_indptr[i], K_indptr[i + 1]):
+            ku += K_data[p] * u[K_indices[p]]
+        a_prev[i] = a[i]
+        a[i] = (f[i] - cv - ku) / lin.m[i]
+
+
+@njit(cache=True, _nrt=False)
+def _state_status(u, a, u_weight, u_max):
+    """0 if the state is finite and within the divergence bound, 1 if any u or a is not finite, else 2 if some
+    |u_i| u_weight_i exceeds u_max (one pass)."""
+    finite = True
+    bounded = True
+    for i in range(u.shape[0]):
+        if not (np.isfinite(u[i]) and np.isfinite(a[i])):
+            finite = False
+        elif abs(u[i]) * u_weight[i] > u_max:
+            bounded = False
+    if not finite:
+        return 1
+    return 0 if bounded else 2
+
+
+@njit(cache=True, _nrt=False)
 def _inf_norm(x):
     r = 0.0
     for i in range(x.shape[0]):
@@ -260,14 +293,6 @@ def _inf_norm(x):
         if ax > r:
             r = ax
     return r
-
-
-@njit(cache=True, _nrt=False)
-def _all_finite(x):
-    for i in range(x.shape[0]):
-        if not np.isfinite(x[i]):
-            return False
-    return True
 
 
 @njit(cache=_CACHE_FIRST_CLASS)
@@ -380,7 +405,7 @@ def _newmark_step(t1, k, stepping, lin, st, ctl, wk, force, fargs):
 def _zhai_step(t1, psi, phi, dt, lin, st, wk, force, fargs):
     """One step of Zhai's explicit scheme; the state is advanced in place."""
     u, v, a, a_prev = st.u, st.v, st.a, st.a_prev
-    f, cv, ku = wk.f, wk.cv, wk.ku
+    f = wk.f
     n = u.shape[0]
     dt2 = dt * dt
     for i in range(n):
@@ -390,11 +415,7 @@ def _zhai_step(t1, psi, phi, dt, lin, st, wk, force, fargs):
     wk.counters[_I_NFEV] += 1
     if status != 0:
         return status
-    csr_matvec(lin.C_indptr, lin.C_indices, lin.C_data, v, cv)
-    csr_matvec(lin.K_indptr, lin.K_indices, lin.K_data, u, ku)
-    for i in range(n):
-        a_prev[i] = a[i]
-        a[i] = (f[i] - cv[i] - ku[i]) / lin.m[i]
+    _explicit_acceleration(lin, u, v, f, a, a_prev)
     return 0
 
 
@@ -408,7 +429,6 @@ def run_chunk(k0, k1, stepping, lin, st, ctl, wk, force, fargs, record, rargs):
     """
     u, a = st.u, st.a
     counters = wk.counters
-    n = u.shape[0]
     dt = stepping.dt_s
     for k in range(k0, k1):
         t1 = stepping.t0_s + (k + 1) * dt
@@ -422,13 +442,7 @@ def run_chunk(k0, k1, stepping, lin, st, ctl, wk, force, fargs, record, rargs):
         else:
             status = _zhai_step(t1, stepping.c0, stepping.c1, dt, lin, st, wk, force, fargs)
         if status == 0:
-            if not (_all_finite(u) and _all_finite(a)):
-                status = 1
-            else:
-                for i in range(n):
-                    if abs(u[i]) * ctl.u_weight[i] > ctl.u_max:
-                        status = 2
-                        break
+            status = _state_status(u, a, ctl.u_weight, ctl.u_max)
         if status != 0:
             counters[_I_FAIL] = k
             return status if status <= 4 else 3
