@@ -94,6 +94,9 @@ class LinearArrays(NamedTuple):
     K_data: np.ndarray
     S0: np.ndarray
     Sd: np.ndarray
+    n_sparse: int           # rows n_sparse.. of C and K hold only their diagonal (C_diag, K_diag): the modes
+    C_diag: np.ndarray
+    K_diag: np.ndarray
 
 
 class NewtonControl(NamedTuple):
@@ -255,10 +258,13 @@ def block_lu_solve(LU, piv, b, x, bs):
 @njit(cache=True, _nrt=False)
 def _explicit_acceleration(lin, u, v, f, a, a_prev):
     """a_prev = a, then a = (f - C v - K u) / m: ``csr_matvec`` of C and K in one pass over the rows, each sum
-    in the same order as there."""
+    in the same order as there, and the diagonal rows from ``lin.n_sparse`` on as vectors (the same numbers:
+    a sum of one product is that product)."""
     C_indptr, C_indices, C_data = lin.C_indptr, lin.C_indices, lin.C_data
     K_indptr, K_indices, K_data = lin.K_indptr, lin.K_indices, lin.K_data
-    for i in range(u.shape[0]):
+    m = lin.m
+    ns = lin.n_sparse
+    for i in range(ns):
         cv = 0.0
         for p in range(C_indptr[i], C_indptr[i + 1]):
             cv += C_data[p] * v[C_indices[p]]
@@ -266,7 +272,11 @@ def _explicit_acceleration(lin, u, v, f, a, a_prev):
         for p in range(K_indptr[i], K_indptr[i + 1]):
             ku += K_data[p] * u[K_indices[p]]
         a_prev[i] = a[i]
-        a[i] = (f[i] - cv - ku) / lin.m[i]
+        a[i] = (f[i] - cv - ku) / m[i]
+    c_diag, k_diag = lin.C_diag, lin.K_diag
+    for i in range(ns, u.shape[0]):
+        a_prev[i] = a[i]
+        a[i] = (f[i] - c_diag[i - ns] * v[i] - k_diag[i - ns] * u[i]) / m[i]
 
 
 @njit(cache=True, _nrt=False)

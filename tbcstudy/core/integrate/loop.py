@@ -71,6 +71,20 @@ def _csr(A: sp.csr_matrix):
             np.ascontiguousarray(A.data, dtype=np.float64))
 
 
+def diagonal_tail(C: sp.csr_matrix, K: sp.csr_matrix) -> int:
+    """The first row from which C and K hold only their diagonal (the modal coordinates): Zhai's step takes
+    those rows as vectors instead of sparse rows (``kernels._explicit_acceleration``)."""
+    start = 0
+    for A in (sp.csr_matrix(C), sp.csr_matrix(K)):
+        A.sum_duplicates()
+        for i in range(A.shape[0] - 1, -1, -1):
+            cols = A.indices[A.indptr[i]:A.indptr[i + 1]]
+            if cols.size > 1 or (cols.size == 1 and cols[0] != i):
+                start = max(start, i + 1)
+                break
+    return start
+
+
 def initial_acceleration(system: LinearSystem, force, fargs, t0: float, u0: np.ndarray, v0: np.ndarray):
     """a0 = M^-1 (f(t0, u0, v0) - C v0 - K u0)."""
     n = system.n
@@ -160,7 +174,10 @@ def integrate(scheme: Newmark | Zhai, system: LinearSystem, force, fargs: tuple,
         raise ValueError(f"integrate: block_size = {bs} does not divide the dense block ({S_inv.shape[0]} DOFs)")
     n_j = nd if sid == 0 else 1
     stepping = Stepping(sid, float(coefs[0]), float(coefs[1]), float(t0), float(dt))
-    lin = LinearArrays(system.m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd)
+    n_sparse = diagonal_tail(system.C, system.K)
+    lin = LinearArrays(system.m, Cp, Ci, Cx, Kp, Ki, Kx, S0, Sd, n_sparse,
+                       np.ascontiguousarray(system.C.diagonal()[n_sparse:], dtype=np.float64),
+                       np.ascontiguousarray(system.K.diagonal()[n_sparse:], dtype=np.float64))
     ctl = NewtonControl(float(tol), float(force_scale), int(max_iter), int(jac_mode), bs, float(u_max), w_u,
                         int(confirm_every))
     state = State(u, v, a, a_prev)
