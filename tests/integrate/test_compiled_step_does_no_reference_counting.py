@@ -32,3 +32,13 @@ def test_every_compiled_step_function_is_declared_without_the_runtime(module):
     inheriting = sorted(k for k in found if k in INHERIT)
     assert all("_nrt" not in found[k].targetoptions for k in inheriting)   # they must take the caller's flag
 
+
+
+def test_the_detailed_contact_model_is_called_without_the_runtime():
+    # it allocates nothing (its work rows are in its Params), so it registers with runtime=False and the step's
+    # call of it carries no reference counting either (interface.contact_forces picks the overload by that)
+    from tbcstudy.core.contact import interface, kernel
+
+    assert interface._IMPLEMENTATIONS[kernel.Params] == (kernel.evaluate, False)
+    for fn in (kernel.evaluate, kernel.evaluate_contact_into):
+        assert fn.targetoptions.get("_nrt") is False, fn.py_func.__name__

@@ -73,10 +73,11 @@ def _csr(A: sp.csr_matrix):
 
 def diagonal_tail(C: sp.csr_matrix, K: sp.csr_matrix) -> int:
     """The first row from which C and K hold only their diagonal (the modal coordinates): Zhai's step takes
-    those rows as vectors instead of sparse rows (``kernels._explicit_acceleration``)."""
+    those rows as vectors instead of sparse rows (``kernels._explicit_acceleration``; the same numbers)."""
     start = 0
-    for A in (sp.csr_matrix(C), sp.csr_matrix(K)):
+    for A in (sp.csr_matrix(C, copy=True), sp.csr_matrix(K, copy=True)):
         A.sum_duplicates()
+        A.eliminate_zeros()         # a stored zero adds nothing to the sparse row's sum either
         for i in range(A.shape[0] - 1, -1, -1):
             cols = A.indices[A.indptr[i]:A.indptr[i + 1]]
             if cols.size > 1 or (cols.size == 1 and cols[0] != i):
