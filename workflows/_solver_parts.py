@@ -112,5 +112,15 @@ def part_costs_us(system, u, v, t) -> dict[str, float]:
         "vehicle": _best_us(_vehicle, t, u, v, fa),
         "solve_iteration": _best_us(_solve, arrays, S, piv, 38, x),
     }
+    # an evaluation that wants no Jacobian makes only the contact Jacobian's force rows
+    # (WheelKinematics.jacobian): Zhai's steps and Newton iterations on a kept matrix
+    fa.kin.jacobian[0] = 0
+    try:
+        out["contact_evaluation_force_rows"] = _best_us(_contact, fa)
+        out["local_track_pass_force_rows"] = _best_us(_local_track, fa)
+    finally:
+        fa.kin.jacobian[0] = 1
     out["local_track_overhead"] = max(out["local_track_pass"] - out["contact_evaluation"], 0.0)
+    out["local_track_overhead_force_rows"] = max(out["local_track_pass_force_rows"]
+                                                 - out["contact_evaluation_force_rows"], 0.0)
     return out

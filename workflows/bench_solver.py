@@ -71,11 +71,18 @@ def cost_split(system, c: dict) -> dict[str, float]:
     # the inner iteration re-evaluates only the wheelsets not yet converged: count whole evaluations' worth
     ce = (c["local_track_wheelset_evaluations"] / system.n_ws / steps if c["n_local_track_modes_per_wheel"]
           else fe)
+    # the force evaluations that want a Jacobian (each is followed by a factorisation) make the whole contact
+    # Jacobian; the others only its force rows (Zhai's: all of them)
+    whole = min(c["jacobian_factorisations"] / max(c["force_evaluations"], 1.0), 1.0)
+
+    def mix(name):
+        return whole * parts[name] + (1.0 - whole) * parts[name + "_force_rows"]
+
     split = {
         "cost_structure_us_per_step": parts["structure_new_rows"] + (fe - 1.0) * parts["structure_same_rows"],
         "cost_vehicle_us_per_step": fe * parts["vehicle"],
-        "cost_contact_us_per_step": ce * parts["contact_evaluation"],
-        "cost_local_track_us_per_step": fe * parts["local_track_overhead"] if c["n_local_track_modes_per_wheel"]
+        "cost_contact_us_per_step": ce * mix("contact_evaluation"),
+        "cost_local_track_us_per_step": fe * mix("local_track_overhead") if c["n_local_track_modes_per_wheel"]
         else 0.0,
         "cost_solve_us_per_step": c["iterations_per_step"] * parts["solve_iteration"],
     }
