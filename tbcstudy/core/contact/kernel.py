@@ -280,7 +280,7 @@ def evaluate_contact_into(kin, speed, prm, out, g):
     veff = max(abs(v), prm[P_VMIN])
     # the work rows: 0-9 gradients, 10 grad u, 11 grad dZ, 12-15 the Hessian of dZ without its h'' term, 16-19
     # the Hessian of u (columns 0-3 only in rows 10-19). Every wheel writes the same entries, so the structural
-    # zeros are set once here.
+    # zeros are set once per call, here.
     for r in range(g.shape[0]):
         for c in range(g.shape[1]):
             g[r, c] = 0.0

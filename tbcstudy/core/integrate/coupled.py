@@ -45,6 +45,10 @@ returns ``STATUS_DERAILED``, which ends the run (a result, "derailed"). Ending, 
 wheelset's contact and going on, because nothing holds a wheel beside the rail in this model (no sleeper or slab
 contact): its wheelset and bogie would fall freely and everything after the event would describe no train.
 
+A force evaluation that wants no Jacobian (every one of Zhai's; Newton iterations on a kept matrix) asks the
+contact model for the rows (Fy, Fz) of the wheel Jacobian alone (``WheelKinematics.jacobian``): the local track's
+iteration, its condensation of those rows and the rail-force predictor read no other.
+
 The Jacobian returned for Newmark is the contact stiffness/damping on the vehicle block only (the wheelsets'
 y, z, roll, yaw) plus the bump stops' stiffness (car body and bogie DOFs of one car); the vehicle-mode coupling
 is left to the block-Jacobi iteration (see ``kernels``).
@@ -57,8 +61,9 @@ No reference counting. Every function here is compiled with ``_nrt=False``: with
 increfs and decrefs every array of its NamedTuple arguments (``CoupledArgs`` holds about 50), which LLVM cannot
 remove; a per-wheel helper taking ``kin`` cost 0.36 us a call for 0.01 us of work (measured: the irregularity
 lookup of 16 wheels, 5.8 us -> 0.23 us). Nothing here allocates; the loop (``kernels.run_chunk``) inherits
-the flag from ``coupled_chunk``, and the contact plug-ins, which may allocate, get the runtime back explicitly
-(``interface.contact_forces``). ``tests/integrate/test_compiled_step_does_no_reference_counting.py`` keeps it so.
+the flag from ``coupled_chunk``; a contact plug-in that may allocate gets the runtime back explicitly, and one
+registered with ``runtime=False`` (the detailed model) is called without it (``interface.contact_forces``).
+``tests/integrate/test_compiled_step_does_no_reference_counting.py`` keeps it so.
 """
 
 from __future__ import annotations
