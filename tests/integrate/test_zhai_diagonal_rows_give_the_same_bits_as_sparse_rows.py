@@ -9,8 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from tbcstudy.core.integrate import LinearSystem, Zhai, integrate
-from tbcstudy.core.integrate import loop
+from tbcstudy.core.integrate import LinearSystem, Zhai, integrate, loop
 from tbcstudy.core.integrate.loop import diagonal_tail
 
 
