@@ -12,7 +12,9 @@ For each response's whole-run peak (the largest |value| over every dim but ``run
   (the seed's route from moments to probabilities) beside the Monte-Carlo fraction with its Wilson interval;
 - ``mean(t)`` and ``std(t)``: the moment histories of the per-time peak; ``pem`` and ``mc`` hold the largest
   value over time, ``pem_rel_error`` the largest |PEM - MC| over time relative to the largest |MC|, and
-  ``pem_error_se`` the largest |PEM - MC| over time in units of the Monte-Carlo standard error at that time.
+  ``pem_error_se`` the largest |PEM - MC| over time in units of the Monte-Carlo standard error at that time,
+  over the times where that standard error is at least ``INFORMATIVE_SE_SHARE`` of its largest (elsewhere
+  every run is the same to rounding).
 
 ``pem_error_se`` is (PEM - MC) / (Monte-Carlo standard error): the standard error is s / sqrt(n) for the mean,
 the bootstrap standard deviation for the std, and the Wilson half-width / z for a probability (never zero,
@@ -152,6 +154,19 @@ def _row(variable, units, quantity, estimator, pem, mc, lo, hi, se, n_pem, n_mc,
     return row
 
 
+# the largest error in standard errors over time skips the times whose Monte-Carlo standard error is below this
+# share of its largest: there (before the wave arrives) every run is the same to rounding, and a difference of
+# rounding over a standard error of rounding says nothing about the PEM (and changed from 16.8 to 31.6 SE between
+# two versions whose runs agree within 1e-9)
+INFORMATIVE_SE_SHARE = 1.0e-6
+
+
+def _informative_se(se: np.ndarray) -> float:
+    """The standard error above which a time enters the largest error in standard errors (0 if none is finite)."""
+    finite = se[np.isfinite(se)]
+    return INFORMATIVE_SE_SHARE * float(finite.max()) if finite.size else 0.0
+
+
 def _history_rows(name, units, qp, wp, qm, z, n_pem, n_mc):
     """Rows of the moment histories of the per-time peak (runs, time), over the times where every run of
     both designs is finite (shorter runs are NaN-padded in time)."""
@@ -173,7 +188,7 @@ def _history_rows(name, units, qp, wp, qm, z, n_pem, n_mc):
     for quantity, p, m, se in (("mean(t)", pm, mm, se_mean), ("std(t)", ps, ms, se_std)):
         d = np.abs(p - m)
         scale = np.max(np.abs(m))
-        valid = se > 0
+        valid = se > _informative_se(se)
         rows.append({"variable": name, "units": units, "quantity": quantity, "pem_estimator": "weighted points",
                      "pem": float(np.max(p)), "mc": float(np.max(m)), "mc_low": math.nan, "mc_high": math.nan,
                      "mc_se": float(np.nanmax(se)) if np.isfinite(se).any() else math.nan,

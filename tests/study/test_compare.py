@@ -165,3 +165,27 @@ def test_compare_refuses_a_second_store_of_another_scenario(both, tmp_path, clie
     assert "'scenario' differs" in err and url in err
     assert cli.main(["compare", both, "--mc", url]) == 2          # the second store has no mc/ design
     assert "as the Monte-Carlo store it needs a mc/ design" in capsys.readouterr().err
+
+
+def test_error_in_standard_errors_over_time_ignores_times_where_runs_agree_to_rounding():
+    # the moment histories of a per-time peak: the first 50 times every run is the same to rounding (before the
+    # wave arrives), the last 50 they spread. The largest error in standard errors must come from the spread
+    # times alone, whatever the rounding noise is.
+    from tbcstudy.study.compare import _history_rows
+
+    rng = np.random.default_rng(3)
+    n_mc, n_t = 400, 100
+    spread = np.r_[np.zeros(50), np.linspace(0.1, 1.0, 50)]
+    qm = 1.0 + spread * rng.normal(size=(n_mc, n_t))
+    qp = 1.0 + spread * np.array([[-1.0], [0.0], [1.0]]) * 1.2
+    wp = np.array([1.0, 4.0, 1.0]) / 6.0
+    informative = spread > 0
+    m, se = qm.mean(axis=0), qm.std(axis=0, ddof=1) / np.sqrt(n_mc)
+    expected = np.max(np.abs(wp @ qp - m)[informative] / se[informative])
+    for noise_seed in (1, 2):
+        noise = np.random.default_rng(noise_seed)
+        qm_noisy = qm + np.where(informative, 0.0, 1e-16 * noise.normal(size=qm.shape))
+        qp_noisy = qp + np.where(informative, 0.0, 1e-16 * noise.normal(size=qp.shape))
+        rows = _history_rows("x", "m", qp_noisy, wp, qm_noisy, None, 3, n_mc)
+        mean_row = next(r for r in rows if r["quantity"] == "mean(t)")
+        assert mean_row["pem_error_se"] == pytest.approx(expected, rel=1e-9)
